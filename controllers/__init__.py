@@ -1,0 +1,1 @@
+"""Lateral control laws, independent of SUMO."""

@@ -1,0 +1,84 @@
+"""Tests of latcosim.plots on a synthetic results folder (no SUMO)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from latcosim.plots import plot_results
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+FIGURES = ("paths.png", "lateral_error.png", "heading_error.png", "l2_norms.png")
+RADIUS = 50.0  # Radius of the synthetic circular path [m]
+VX = 10.0  # Speed of every vehicle [m/s]
+
+
+def _write_results(folder: Path, growth: float, strategy: str) -> Path:
+    """Write a 3-vehicle results folder on a circle; errors scale by ``growth`` per vehicle."""
+    folder.mkdir(parents=True, exist_ok=True)
+    lap = 2 * np.pi * RADIUS
+    l = np.linspace(0.0, lap, 400, endpoint=False)
+    theta = l / RADIUS
+    pd.DataFrame({"l": l, "x": RADIUS * np.cos(theta), "y": RADIUS * np.sin(theta),
+                  "heading": theta + np.pi / 2, "curvature": 1.0 / RADIUS}
+                 ).to_csv(folder / "path.csv", index=False)
+
+    traj, errs, summary = [], [], []
+    for index in (1, 2, 3):
+        scale = growth ** (index - 1)
+        e_lat = 0.2 * scale * np.sin(4 * theta)
+        e_heading = 0.02 * scale * np.cos(4 * theta)
+        t = l / VX
+        r = RADIUS + e_lat
+        common = {"vehicle": f"veh{index}", "index": index, "l": l, "e_lat": e_lat,
+                  "e_heading": e_heading, "steer": 0.05 + 0.01 * e_lat, "speed": VX, "t": t}
+        traj.append(pd.DataFrame({**common, "x": r * np.cos(theta), "y": r * np.sin(theta),
+                                  "heading": theta + np.pi / 2 + e_heading, "off_road": False}))
+        errs.append(pd.DataFrame(common))
+        dl = l[1] - l[0]
+        l2_e_lat = float(np.sqrt(np.sum(e_lat**2) * dl))
+        l2_e = float(np.sqrt(np.sum(e_lat**2 + e_heading**2) * dl))
+        summary.append({"vehicle": f"veh{index}", "index": index, "l2_e_lat": l2_e_lat,
+                        "l2_e": l2_e, "max_abs_e_lat": float(np.abs(e_lat).max())})
+    pd.concat(traj).to_csv(folder / "trajectory.csv", index=False)
+    pd.concat(errs).to_csv(folder / "errors.csv", index=False)
+    table = pd.DataFrame(summary)
+    table["ratio_e_lat"] = table["l2_e_lat"] / table["l2_e_lat"].shift()
+    table["ratio_e"] = table["l2_e"] / table["l2_e"].shift()
+    table.to_csv(folder / "summary.csv", index=False)
+    stable = growth < 1
+    meta = {"string_stable": {"e_lat": stable, "e": stable}, "complete": True,
+            "config": {"controller": {"strategy": strategy}}}
+    (folder / "meta.json").write_text(json.dumps(meta), encoding="utf-8")
+    return folder
+
+
+@pytest.mark.parametrize(("growth", "strategy"), [(0.7, "lfp"), (1.4, "ff")])
+def test_plot_results_writes_four_pngs(tmp_path: Path, growth: float, strategy: str) -> None:
+    results = _write_results(tmp_path / "run", growth, strategy)
+    written = plot_results(results)
+    assert [p.name for p in written] == list(FIGURES)
+    for name in FIGURES:
+        file = results / "figures" / name
+        assert file.is_file()
+        assert file.stat().st_size > 10_000
+        assert file.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_plot_results_custom_out_dir_and_missing_meta(tmp_path: Path) -> None:
+    results = _write_results(tmp_path / "run", 0.7, "lfp")
+    (results / "meta.json").unlink()
+    out = tmp_path / "figs"
+    written = plot_results(results, out)
+    assert all(p.parent == out and p.is_file() for p in written)
+
+
+def test_plot_results_missing_summary_raises(tmp_path: Path) -> None:
+    results = _write_results(tmp_path / "run", 0.7, "lfp")
+    (results / "summary.csv").unlink()
+    with pytest.raises(FileNotFoundError, match="summary.csv"):
+        plot_results(results)
