@@ -37,8 +37,7 @@ def _read_meta(results_dir: Path) -> dict[str, Any]:
     file = results_dir / "meta.json"
     if not file.is_file():
         return {}
-    with file.open(encoding="utf-8") as handle:
-        meta = json.load(handle)
+    meta = json.loads(file.read_text(encoding="utf-8"))
     return meta if isinstance(meta, dict) else {}
 
 
@@ -59,12 +58,9 @@ def _verdict(meta: dict[str, Any], output: str) -> str | None:
 def _title(base: str, meta: dict[str, Any], output: str | None = "e_lat") -> str:
     """Figure title with the strategy and, when known, the verdict for ``output``."""
     parts = [base]
-    strategy = _strategy(meta)
-    if strategy:
-        parts.append(strategy)
-    verdict = _verdict(meta, output) if output else None
-    if verdict:
-        parts.append(f"{output}: {verdict}")
+    strategy, verdict = _strategy(meta), _verdict(meta, output) if output else None
+    parts += [strategy] if strategy else []
+    parts += [f"{output}: {verdict}"] if verdict else []
     if meta.get("complete") is False:
         parts.append("incomplete run")
     return " | ".join(parts)
@@ -184,7 +180,7 @@ def plot_error(errors: pd.DataFrame, column: str, label: str, meta: dict[str, An
     ax.set_xlabel("arc length l [m]")
     ax.set_ylabel(label)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8, ncol=2)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     output = "e_lat" if column == "e_lat" else "e"
     ax.set_title(_title(f"{column} along the path", meta, output))
     return _save(fig, out)

@@ -1,0 +1,55 @@
+"""LFP: learn-from-predecessor control over V2V (the paper, Section II-B).
+
+Every vehicle tracks the desired path: ``u_i = -K_P e_i - K_D e_i_dot + u_l,i``, with the
+learned term ``u_l,1 = k_ff kappa_des`` for the leader and, for followers,
+``u_l,i(l) = u_l,i-1(l) + K_LP y_i-1(l) + K_LD y_i-1'(l)``, evaluated at the follower's own
+arc length ``l`` from the messages its predecessor sent. ``y = e_lat`` or ``y = e`` and
+``y' = dy/dl`` is the arc-length derivative. Where no message covers ``l`` yet, the follower
+falls back to ``u_l = k_ff kappa_des`` and logs ``v2v_valid = False``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.base import Command, Observation, feedback, feedforward
+from controllers.gains import ControllerGains
+from latcosim.tracking import ErrorRates
+from latcosim.v2v import MessageBuffers
+from latcosim.vehicle import BicycleParameters
+
+
+class LearnFromPredecessor:
+    """LFP control law for a platoon of ``vehicles`` spaced about ``spacing`` [m] apart."""
+
+    def __init__(self, gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
+                 spacing: float):
+        self.gains = gains
+        self.parameters = parameters
+        self.width = len(gains.k_lp)
+        names = [f"y{j}" for j in range(self.width)] + [f"dy{j}" for j in range(self.width)]
+        self.messages = MessageBuffers(max(vehicles - 1, 0), (*names, "u_l"),
+                                       history_length=4.0 * spacing + 200.0)
+
+    def steer(self, obs: Observation) -> Command:
+        """Feedback on the desired-path errors plus the learned term."""
+        g, n = self.gains, len(obs.vx)
+        rates = ErrorRates(obs.e_lat_rate, obs.e_heading_rate, obs.l_rate)
+        y = (obs.e_lat, obs.e_heading)[: self.width]
+        dy = rates.per_arc_length()[: self.width]
+        u_l = feedforward(g, self.parameters, obs.vx) * obs.curvature
+        valid = np.ones(n, dtype=bool)
+        if n > 1:
+            msg, ok = self.messages.receive(obs.l[1:])
+            learned = msg["u_l"].copy()
+            for j in range(self.width):
+                learned += g.k_lp[j] * msg[f"y{j}"] + g.k_ld[j] * msg[f"dy{j}"]
+            u_l[1:] = np.where(ok, learned, u_l[1:])
+            valid[1:] = ok
+            outgoing = {"u_l": u_l[:-1]}
+            for j in range(self.width):
+                outgoing[f"y{j}"] = y[j][:-1]
+                outgoing[f"dy{j}"] = dy[j][:-1]
+            self.messages.send(obs.l[:-1], outgoing)
+        steer = feedback(g, obs.e_lat, obs.e_heading, obs.e_lat_rate, obs.e_heading_rate) + u_l
+        return Command(steer=steer, columns={"u_l": u_l, "v2v_valid": valid})

@@ -1,0 +1,26 @@
+"""Registry of control laws: a new law is one module plus one entry here."""
+
+from __future__ import annotations
+
+from controllers.base import Factory, LateralController
+from controllers.feedback_feedforward import FeedbackFeedforward
+from controllers.gains import ControllerGains
+from controllers.learn_from_predecessor import LearnFromPredecessor
+from latcosim.vehicle import BicycleParameters
+
+STRATEGIES: dict[str, Factory] = {
+    "ff": FeedbackFeedforward,
+    "lfp": LearnFromPredecessor,
+}
+
+
+def make_controller(gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
+                    spacing: float) -> LateralController:
+    """Instantiate the control law named by ``gains.strategy``."""
+    try:
+        factory = STRATEGIES[gains.strategy]
+    except KeyError:
+        raise ValueError(
+            f"unknown strategy '{gains.strategy}' (choose one of {', '.join(STRATEGIES)})"
+        ) from None
+    return factory(gains, parameters, vehicles, spacing)

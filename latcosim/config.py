@@ -1,0 +1,304 @@
+"""Typed, frozen run configuration, loaded from TOML; unknown keys and bad values raise.
+
+A config file has the sections ``[road]``, ``[platoon]``, ``[vehicle]``, ``[controller]``,
+``[simulation]`` and ``[output]``; every key has a default except ``road.net``. Relative paths
+resolve against the directory of the config file. ``--set section.key=value`` overrides take
+TOML values (``--set controller.k_lp=[-0.05]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from controllers.gains import ControllerGains
+from latcosim.exceptions import ConfigError
+from latcosim.network import LaneChange
+from latcosim.vehicle import BicycleParameters
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+@dataclass(frozen=True)
+class RoadConfig:
+    """Network and desired path.
+
+    Attributes
+    ----------
+    net : str
+        SUMO ``.net.xml`` file.
+    path_file : str
+        Optional TOML file with ``route``, ``lane`` and ``lane_changes`` (as below); its
+        values replace the ones given here.
+    route : tuple of str
+        Edges of the desired path; a route whose last edge leads back to its first is a
+        circuit, driven lap after lap.
+    lane : int
+        Lane index at the start of the route (0 = rightmost).
+    lane_changes : tuple of LaneChange
+        Lane changes of the desired path (``edge``, ``pos`` [m], ``length`` [m], ``to_lane``).
+    """
+
+    net: str = ""
+    path_file: str = ""
+    route: tuple[str, ...] = ()
+    lane: int = 0
+    lane_changes: tuple[LaneChange, ...] = ()
+
+
+@dataclass(frozen=True)
+class PlatoonConfig:
+    """The platoon and its initial conditions.
+
+    At ``t = 0`` all vehicles stand on the desired path with zero errors, heading along it,
+    driving at ``speed``; the leader's C.G. is ``start`` metres before ``l = 0`` (on a
+    circuit: before the start line) and each follower ``spacing`` metres (C.G. to C.G., along
+    the path) behind its predecessor.
+
+    Attributes
+    ----------
+    vehicles : int
+        Number of vehicles, leader included.
+    speed : float
+        Desired speed [m/s] (SUMO's maximum speed of the platoon's vehicle type).
+    spacing : float
+        Initial C.G.-to-C.G. distance between consecutive vehicles [m].
+    start : float
+        Distance of the leader before the start of the measurement window [m].
+    """
+
+    vehicles: int = 6
+    speed: float = 10.0
+    spacing: float = 20.0
+    start: float = 10.0
+
+    def __post_init__(self):
+        if self.vehicles < 1:
+            raise ValueError(f"platoon.vehicles must be at least 1, got {self.vehicles}")
+        if not self.speed > 0.0:
+            raise ValueError(f"platoon.speed must be positive [m/s], got {self.speed}")
+        if not self.spacing > 0.0:
+            raise ValueError(f"platoon.spacing must be positive [m], got {self.spacing}")
+        if self.start < 0.0:
+            raise ValueError(f"platoon.start must not be negative [m], got {self.start}")
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """SUMO and integration settings.
+
+    Attributes
+    ----------
+    step : float
+        SUMO step and controller period [s].
+    seed : int
+        SUMO's random seed.
+    lateral_resolution : float
+        Sublane width of SUMO's sublane model [m], so that others see lateral offsets.
+    sigma : float
+        Krauss driver imperfection of the platoon vehicles (0 = deterministic).
+    off_road_distance : float
+        A vehicle farther than this from the desired path [m], or off every SUMO lane, is
+        flagged off-road.
+    stop_off_road : bool
+        End the run (as incomplete) when a vehicle goes off-road, instead of continuing.
+    max_time : float
+        Time limit [s]; 0 derives it from the path length and speed.
+    """
+
+    step: float = 0.01
+    seed: int = 42
+    lateral_resolution: float = 0.4
+    sigma: float = 0.0
+    off_road_distance: float = 4.0
+    stop_off_road: bool = False
+    max_time: float = 0.0
+
+    def __post_init__(self):
+        if not 0.0 < self.step <= 1.0:
+            raise ValueError(f"simulation.step must be in (0, 1] s, got {self.step}")
+        if not 0.0 <= self.sigma <= 1.0:
+            raise ValueError(f"simulation.sigma must be in [0, 1], got {self.sigma}")
+        if self.max_time < 0.0:
+            raise ValueError("simulation.max_time must not be negative")
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """Where and how results are written.
+
+    Attributes
+    ----------
+    directory : str
+        Results folder.
+    grid_spacing : float
+        Spacing of the common arc-length grid of ``errors.csv`` [m].
+    """
+
+    directory: str = "results/run"
+    grid_spacing: float = 0.1
+
+    def __post_init__(self):
+        if not self.grid_spacing > 0.0:
+            raise ValueError("output.grid_spacing must be positive [m]")
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole run."""
+
+    road: RoadConfig = field(default_factory=RoadConfig)
+    platoon: PlatoonConfig = field(default_factory=PlatoonConfig)
+    vehicle: BicycleParameters = field(default_factory=BicycleParameters)
+    controller: ControllerGains = field(default_factory=ControllerGains)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+
+PATH_KEYS = {("road", "net"), ("road", "path_file"), ("output", "directory")}
+
+
+def _convert(value, hint, where: str):
+    """Check and convert a TOML value to the annotated type ``hint``."""
+    origin = typing.get_origin(hint)
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a table")
+        return build(hint, value, where)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(hint)
+        if value is None and type(None) in options:
+            return None
+        return _convert(value, next(o for o in options if o is not type(None)), where)
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{where} must be a list")
+        item = typing.get_args(hint)[0]
+        return tuple(_convert(v, item, f"{where}[{i}]") for i, v in enumerate(value))
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where} must be a number, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer, got {value!r}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string, got {value!r}")
+        return value
+    raise ConfigError(f"{where}: unsupported type {hint}")  # pragma: no cover
+
+
+def build(cls, data: dict, where: str = ""):
+    """Build dataclass ``cls`` from a dict, rejecting unknown keys and invalid values."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            known = ", ".join(sorted(names))
+            raise ConfigError(f"unknown config key '{where + '.' if where else ''}{key}' "
+                              f"(known keys: {known})")
+    kwargs = {k: _convert(v, hints[k], f"{where + '.' if where else ''}{k}") for k, v in data.items()}
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def parse_override(text: str) -> tuple[list[str], object]:
+    """Split ``section.key=value`` into its key path and TOML value (bare words are strings)."""
+    if "=" not in text:
+        raise ConfigError(f"--set needs section.key=value, got '{text}'")
+    key, raw = text.split("=", 1)
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key.strip().split("."), value
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Return a copy of raw config ``data`` with ``--set`` overrides applied."""
+    import copy
+
+    data = copy.deepcopy(data)
+    for text in overrides:
+        keys, value = parse_override(text)
+        target = data
+        for k in keys[:-1]:
+            target = target.setdefault(k, {})
+            if not isinstance(target, dict):
+                raise ConfigError(f"--set {text}: '{k}' is not a section")
+        target[keys[-1]] = value
+    return data
+
+
+def read_toml(path: Path) -> dict:
+    """Parse a TOML file, turning every failure into a one-line :class:`ConfigError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {path}")
+    try:
+        return tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"malformed TOML in {path}: {exc}") from None
+
+
+def resolve_paths(data: dict, base: Path) -> dict:
+    """Make the file paths in raw config ``data`` absolute, relative to ``base``."""
+    for section, key in PATH_KEYS:
+        value = data.get(section, {}).get(key)
+        if isinstance(value, str) and value:
+            data[section][key] = str((base / value).resolve())
+    road = data.get("road", {})
+    if road.get("path_file"):
+        extra = read_toml(Path(road["path_file"]))
+        for key in extra:
+            if key not in ("route", "lane", "lane_changes"):
+                raise ConfigError(f"unknown key '{key}' in path file {road['path_file']} "
+                                  "(known: route, lane, lane_changes)")
+        road.update(extra)
+    return data
+
+
+def load(data: dict, base: Path, overrides: list[str] = ()) -> Config:
+    """Build a :class:`Config` from raw TOML data, paths relative to ``base``."""
+    data = apply_overrides(data, list(overrides))
+    data = resolve_paths(data, Path(base))
+    config = build(Config, data)
+    if not config.road.net:
+        raise ConfigError("road.net is missing: give the SUMO network file")
+    if not config.road.route:
+        raise ConfigError("road.route is missing: give the route's edges (or road.path_file)")
+    return config
+
+
+def load_file(path: Path, overrides: list[str] = ()) -> Config:
+    """Load a config file with overrides; relative paths resolve against its directory."""
+    path = Path(path)
+    return load(read_toml(path), path.resolve().parent, overrides)
+
+
+def to_dict(config: Config) -> dict:
+    """Plain nested dict of a config (lists for tuples, ``None`` values left out)."""
+
+    def clean(value):
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items() if v is not None}
+        if isinstance(value, list | tuple):
+            return [clean(v) for v in value]
+        return value
+
+    return clean(dataclasses.asdict(config))

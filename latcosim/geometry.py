@@ -1,0 +1,187 @@
+"""Pure planar geometry: smooth arc-length curves and windowed closest-point projection.
+
+Frames and units: global X-Y in metres (SUMO's network frame), headings in radians
+counter-clockwise from the X axis, curvature in 1/m (positive = turning left), arc length in m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import make_smoothing_spline
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A curve sampled uniformly in arc length.
+
+    Attributes
+    ----------
+    l : ndarray
+        Arc length of each sample [m], uniform spacing, starting at 0.
+    x, y : ndarray
+        Position [m].
+    heading : ndarray
+        Tangent direction [rad], unwrapped (continuous).
+    curvature : ndarray
+        Signed curvature [1/m], positive to the left.
+    """
+
+    l: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    curvature: np.ndarray
+
+    @property
+    def length(self) -> float:
+        """Arc length of the curve [m]."""
+        return float(self.l[-1])
+
+
+def polyline_length(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Cumulative chord length of a polyline [m], starting at 0."""
+    return np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))))
+
+
+def drop_duplicate_points(x: np.ndarray, y: np.ndarray, tolerance: float = 1e-3):
+    """Remove consecutive points closer than ``tolerance`` [m]; returns ``(x, y)``."""
+    keep = np.ones(len(x), dtype=bool)
+    last = 0
+    for i in range(1, len(x)):
+        if np.hypot(x[i] - x[last], y[i] - y[last]) < tolerance:
+            keep[i] = False
+        else:
+            last = i
+    return x[keep], y[keep]
+
+
+def resample_polyline(x: np.ndarray, y: np.ndarray, spacing: float):
+    """Resample a polyline at (nearly) uniform chord length ``spacing`` [m].
+
+    Returns ``(s, x, y)`` with ``s`` the chord length of the new samples; the end points are
+    kept exactly.
+    """
+    s = polyline_length(x, y)
+    n = max(int(np.ceil(s[-1] / spacing)), 1)
+    s_new = np.linspace(0.0, s[-1], n + 1)
+    return s_new, np.interp(s_new, s, x), np.interp(s_new, s, y)
+
+
+def smooth_curve(
+    x: np.ndarray,
+    y: np.ndarray,
+    *,
+    closed: bool,
+    spacing: float = 0.2,
+    smoothing_length: float = 1.5,
+) -> Curve:
+    """Fit a smooth arc-length curve through a polyline with kinks.
+
+    The polyline is resampled every 0.5 m, each coordinate is fitted with a cubic smoothing
+    spline in chord length (penalty ``lam = h * smoothing_length**4``, which smooths the kinks
+    of SUMO lane shapes over about ``smoothing_length`` metres and leaves arcs of radius
+    R >> smoothing_length unchanged to ``(smoothing_length / R)**4``), the spline is
+    re-parameterised by its true arc length and sampled every ``spacing`` metres.
+
+    Parameters
+    ----------
+    x, y : ndarray
+        Polyline vertices [m].
+    closed : bool
+        The polyline is a loop (last point joins the first); the fit then wraps around so the
+        curve is smooth across the join, and the returned samples exclude the duplicate end.
+    spacing : float
+        Arc-length spacing of the returned samples [m].
+    smoothing_length : float
+        Length scale of the smoothing [m].
+    """
+    x, y = drop_duplicate_points(np.asarray(x, float), np.asarray(y, float))
+    if len(x) < 2:
+        raise ValueError("a curve needs at least two distinct points")
+    h = 0.5
+    if closed and np.hypot(x[-1] - x[0], y[-1] - y[0]) > 1e-3:
+        x, y = np.append(x, x[0]), np.append(y, y[0])
+    s, xs, ys = resample_polyline(x, y, h)
+    total = s[-1]
+    if closed:
+        pad = min(int(np.ceil(20 * smoothing_length / h)), len(s) - 2)
+        s_fit = np.concatenate((s[-pad - 1:-1] - total, s, s[1:pad + 1] + total))
+        x_fit = np.concatenate((xs[-pad - 1:-1], xs, xs[1:pad + 1]))
+        y_fit = np.concatenate((ys[-pad - 1:-1], ys, ys[1:pad + 1]))
+    else:
+        s_fit, x_fit, y_fit = s, xs, ys
+    lam = h * smoothing_length**4
+    fx = make_smoothing_spline(s_fit, x_fit, lam=lam)
+    fy = make_smoothing_spline(s_fit, y_fit, lam=lam)
+
+    # True arc length of the spline on a fine grid (chord length differs from it slightly).
+    u = np.linspace(0.0, total, max(int(np.ceil(total / (spacing / 4))), 8) + 1)
+    speed = np.hypot(fx(u, 1), fy(u, 1))
+    arc = np.concatenate(([0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))))
+    n = max(round(arc[-1] / spacing), 2)
+    l = np.linspace(0.0, arc[-1], n + 1)
+    u_l = np.interp(l, arc, u)
+    if closed:
+        l, u_l = l[:-1], u_l[:-1]
+    dx, dy = fx(u_l, 1), fy(u_l, 1)
+    ddx, ddy = fx(u_l, 2), fy(u_l, 2)
+    curvature = (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
+    heading = np.unwrap(np.arctan2(dy, dx))
+    return Curve(l=l, x=fx(u_l), y=fy(u_l), heading=heading, curvature=curvature)
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Closest points of several query points on polylines (vectorised).
+
+    Attributes
+    ----------
+    index : ndarray of int
+        Index (into the candidate window) of the start of the closest segment.
+    fraction : ndarray
+        Position of the closest point along that segment, 0..1.
+    offset : ndarray
+        Signed distance of the query point from the polyline [m], positive to the left.
+    distance : ndarray
+        Unsigned distance [m].
+    """
+
+    index: np.ndarray
+    fraction: np.ndarray
+    offset: np.ndarray
+    distance: np.ndarray
+
+
+def project_on_windows(px: np.ndarray, py: np.ndarray, wx: np.ndarray, wy: np.ndarray) -> Projection:
+    """Project points on polyline windows, one window per point.
+
+    Parameters
+    ----------
+    px, py : ndarray, shape (n,)
+        Query points [m].
+    wx, wy : ndarray, shape (n, w)
+        For each query point, ``w >= 2`` consecutive polyline vertices to search [m].
+
+    Returns
+    -------
+    Projection
+        ``index`` in ``0 .. w-2`` is the closest segment ``[index, index + 1]`` of each window.
+    """
+    sx = np.diff(wx, axis=1)
+    sy = np.diff(wy, axis=1)
+    seg2 = sx * sx + sy * sy
+    seg2 = np.where(seg2 > 0.0, seg2, 1.0)
+    rx = px[:, None] - wx[:, :-1]
+    ry = py[:, None] - wy[:, :-1]
+    t = np.clip((rx * sx + ry * sy) / seg2, 0.0, 1.0)
+    dx = rx - t * sx
+    dy = ry - t * sy
+    d2 = dx * dx + dy * dy
+    k = np.argmin(d2, axis=1)
+    rows = np.arange(len(px))
+    cross = sx[rows, k] * ry[rows, k] - sy[rows, k] * rx[rows, k]
+    distance = np.sqrt(d2[rows, k])
+    offset = np.where(cross >= 0.0, distance, -distance)
+    return Projection(index=k, fraction=t[rows, k], offset=offset, distance=distance)

@@ -1,0 +1,113 @@
+"""Onboard sensing: each follower records the path its predecessor actually travelled.
+
+The follower senses its predecessor's pose (C.G. position [m] and yaw [rad]) relative to its
+own GNSS pose, which gives the predecessor's global pose; the sequence of these poses is the
+follower's reference path. Arc length ``s`` [m] of a recorded path counts from the first
+recorded sample. No desired path is involved.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from latcosim.geometry import project_on_windows
+from latcosim.history import History
+from latcosim.path import wrap_angle
+
+
+@dataclass(frozen=True)
+class ReferenceTracking:
+    """Followers' closest points on their recorded reference paths.
+
+    Attributes
+    ----------
+    s : ndarray
+        Arc length of the closest point along the recorded path [m].
+    e_lat : ndarray
+        Signed lateral distance from the recorded path [m], left positive.
+    e_heading : ndarray
+        Yaw minus the predecessor's recorded yaw at the closest point [rad].
+    curvature : ndarray
+        Arc-length derivative of the recorded yaw, d theta_ref / ds [1/m].
+    """
+
+    s: np.ndarray
+    e_lat: np.ndarray
+    e_heading: np.ndarray
+    curvature: np.ndarray
+
+
+class RecordedPaths:
+    """Recorded predecessor paths of ``followers`` vehicles.
+
+    Parameters
+    ----------
+    followers : int
+        Number of followers (row ``j`` is follower ``j + 1``, recording vehicle ``j``).
+    min_spacing : float
+        A new pose is recorded once the predecessor moved this far [m].
+    history_length : float
+        Length of path kept [m]; must exceed the spacing between vehicles.
+    derivative_span : float
+        Half-span of the central difference giving the reference curvature [m].
+    """
+
+    def __init__(self, followers: int, min_spacing: float = 0.1, history_length: float = 400.0,
+                 derivative_span: float = 1.0):
+        capacity = int(2 ** np.ceil(np.log2(history_length / min_spacing + 1)))
+        self.history = History(followers, ("x", "y", "psi", "s"), capacity)
+        self.min_spacing = min_spacing
+        self.span = max(round(derivative_span / min_spacing), 1)
+        self.pointer = np.zeros(followers, dtype=np.int64)
+        self._back = 20
+        self._width = 120
+
+    def seed_straight(self, x, y, psi, length: float, follower_distance: np.ndarray) -> None:
+        """Fill each path with the straight line of ``length`` [m] ending at the predecessor's
+        pose ``(x, y, psi)``: before the start, the platoon is assumed to have driven straight.
+        ``follower_distance`` [m] is how far behind the predecessor each follower is."""
+        n = int(np.ceil(length / self.min_spacing))
+        for k in range(n, -1, -1):
+            back = k * self.min_spacing
+            self.history.append(np.ones(len(x), bool), {
+                "x": x - back * np.cos(psi), "y": y - back * np.sin(psi), "psi": psi,
+                "s": np.full(len(x), length - back)})
+        behind = np.round(np.asarray(follower_distance) / self.min_spacing).astype(np.int64)
+        self.pointer = np.maximum(self.history.count - 1 - behind, 0)
+
+    def record(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray) -> None:
+        """Record the predecessors' sensed poses (arrays over followers)."""
+        h = self.history
+        dx, dy = x - h.last("x"), y - h.last("y")
+        moved = np.hypot(dx, dy)
+        mask = (moved >= self.min_spacing) | (h.count == 0)
+        h.append(mask, {"x": x, "y": y, "psi": psi, "s": h.last("s") + moved})
+
+    def project(self, px: np.ndarray, py: np.ndarray, psi: np.ndarray) -> ReferenceTracking:
+        """Project the followers' C.G. positions ``(px, py)`` on their recorded paths."""
+        h = self.history
+        samples = h.window(self.pointer - self._back, self._width)
+        proj = project_on_windows(px, py, h.take("x", samples), h.take("y", samples))
+        rows = np.arange(h.rows)
+        k0 = samples[rows, proj.index]
+        k1 = samples[rows, np.minimum(proj.index + 1, self._width - 1)]
+        f = proj.fraction[:, None]
+        pair = np.stack((k0, k1), axis=1)
+        s0, s1 = h.take("s", pair).T
+        p0, p1 = h.take("psi", pair).T
+        self.pointer = k0
+        lo = h.window(k0 - self.span, 1)[:, 0]
+        hi = h.window(k0 + self.span, 1)[:, 0]
+        ends = np.stack((lo, hi), axis=1)
+        s_ends, psi_ends = h.take("s", ends), h.take("psi", ends)
+        ds = s_ends[:, 1] - s_ends[:, 0]
+        curvature = np.where(ds > 0, (psi_ends[:, 1] - psi_ends[:, 0]) / np.where(ds > 0, ds, 1), 0)
+        psi_ref = p0 + f[:, 0] * (p1 - p0)
+        return ReferenceTracking(
+            s=s0 + f[:, 0] * (s1 - s0),
+            e_lat=proj.offset,
+            e_heading=wrap_angle(psi - psi_ref),
+            curvature=curvature,
+        )

@@ -1,0 +1,69 @@
+"""V2V messages indexed by arc length of the desired path.
+
+Each vehicle broadcasts, every step, its arc length ``l`` [m] and named values (its output
+``y``, its arc-length derivative ``y'`` and its learned input ``u_l``); its follower keeps them
+and evaluates them at its own arc length by linear interpolation in ``l``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from latcosim.history import History
+
+
+class MessageBuffers:
+    """Received messages of ``followers`` vehicles (row ``j``: follower ``j + 1``).
+
+    Parameters
+    ----------
+    followers : int
+        Number of receiving vehicles.
+    channels : tuple of str
+        Names of the values in a message (``l`` is added).
+    min_spacing : float
+        A message is kept once the sender's ``l`` advanced this far [m].
+    history_length : float
+        Arc length of messages kept [m]; must exceed the spacing between vehicles.
+    """
+
+    def __init__(self, followers: int, channels: tuple[str, ...], min_spacing: float = 0.05,
+                 history_length: float = 400.0):
+        capacity = int(2 ** np.ceil(np.log2(history_length / min_spacing + 1)))
+        self.channels = channels
+        self.history = History(followers, ("l", *channels), capacity)
+        self.min_spacing = min_spacing
+        self.pointer = np.zeros(followers, dtype=np.int64)
+        self._width = 64
+
+    def send(self, l: np.ndarray, values: dict[str, np.ndarray]) -> None:
+        """Deliver the senders' messages (arrays over followers: row ``j`` from vehicle ``j``)."""
+        h = self.history
+        mask = (l >= h.last("l") + self.min_spacing) | (h.count == 0)
+        h.append(mask, {"l": l, **values})
+
+    def receive(self, l: np.ndarray):
+        """Messages interpolated at the followers' arc lengths ``l`` [m].
+
+        Returns ``(values, valid)``: a dict of arrays over followers and a bool array, false
+        where no received message brackets ``l`` (values are then zero).
+        """
+        h = self.history
+        samples = h.window(self.pointer - 2, self._width)
+        ls = h.take("l", samples)
+        below = np.sum(ls <= l[:, None], axis=1) - 1
+        rows = np.arange(h.rows)
+        i0 = np.clip(below, 0, self._width - 2)
+        k0, k1 = samples[rows, i0], samples[rows, i0 + 1]
+        pair = np.stack((k0, k1), axis=1)
+        l0, l1 = h.take("l", pair).T
+        valid = (below >= 0) & (l0 <= l) & (l <= l1) & (l1 > l0)
+        f = np.where(valid, (l - l0) / np.where(l1 > l0, l1 - l0, 1.0), 0.0)
+        # Follow valid data; when the query ran past the window, slide the window forward.
+        beyond = ~valid & (l > ls[:, -1])
+        self.pointer = np.where(valid, k0, np.where(beyond, samples[:, -1] - 2, self.pointer))
+        values = {}
+        for name in self.channels:
+            v0, v1 = h.take(name, pair).T
+            values[name] = np.where(valid, v0 + f * (v1 - v0), 0.0)
+        return values, valid
