@@ -91,7 +91,7 @@ class DesiredPath:
         else:
             self.turn = 0.0
         self._back = int(np.ceil(window / self.spacing))
-        self._offsets = np.arange(-self._back, self._back + 2)
+        self._offsets = np.arange(2 * self._back + 2)
 
     @classmethod
     def from_polyline(cls, x, y, closed: bool, spacing: float = 0.2, **kwargs) -> DesiredPath:

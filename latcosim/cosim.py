@@ -1,0 +1,234 @@
+"""The co-simulation loop: SUMO moves the platoon longitudinally, latcosim laterally.
+
+One step, in this order (it keeps SUMO's longitudinal motion SUMO's):
+
+1. SUMO's longitudinal move (``executeMove``); read each platoon vehicle's new speed vx;
+2. project the C.G.s on the desired path: arc length, errors and their rates;
+3. the control law gives the steering angles;
+4. the bicycle model integrates one step with SUMO's vx;
+5. the poses go back to SUMO (front bumper, exact lateral offset), and SUMO ends the step.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.base import Observation
+from controllers.registry import make_controller
+from latcosim import __version__, vehicle
+from latcosim.config import Config, to_dict
+from latcosim.exceptions import LatcosimError
+from latcosim.metrics import on_arc_length_grid, string_stable, summarise
+from latcosim.network import read_network, route_polyline
+from latcosim.path import DesiredPath, wrap_angle
+from latcosim.platoon import Plan, laps_needed, plan, vehicle_route
+from latcosim.recorder import Recorder
+from latcosim.results import Results
+from latcosim.sumo import Simulation
+from latcosim.tracking import error_rates
+
+TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
+TYPE_ID = "latcosim_platoon"
+
+
+@dataclass
+class Platoon:
+    """The platoon's vehicles in SUMO and their model state (arrays, leader first)."""
+
+    ids: list[str]
+    state: np.ndarray
+    l: np.ndarray
+    off_road: np.ndarray
+
+
+def build_path(config: Config) -> DesiredPath:
+    """The desired path of ``config.road`` (reads the network)."""
+    from latcosim.network import LaneChange
+
+    road = config.road
+    net = read_network(road.net)
+    changes = [LaneChange(c.edge, c.pos, c.length, c.to_lane) for c in road.lane_changes]
+    polyline = route_polyline(net, list(road.route), road.lane, changes)
+    return DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed)
+
+
+def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan) -> Platoon:
+    """Add the platoon to SUMO at its planned places and initialise the model state."""
+    p, n = config.vehicle, config.platoon.vehicles
+    sim.add_vehicle_type(TYPE_ID, p.length, p.width, config.platoon.speed, config.simulation.sigma)
+    start = path.at(plan_.l0)
+    state = np.zeros((n, 5))
+    state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = start.x, start.y, start.heading
+    xf, yf = vehicle.front_bumper(state, p)
+    laps = laps_needed(plan_, path.length) if plan_.closed else 0
+    ids = [f"v{i + 1}" for i in range(n)]
+    for i, vid in enumerate(ids):
+        place = sim.road_position(xf[i], yf[i])
+        edges = vehicle_route(config.road.route, place.edge, plan_.closed, laps)
+        sim.add_vehicle(vid, edges, TYPE_ID, place.lane, place.pos, config.platoon.speed)
+    sim.step()
+    missing = [v for v in ids if v not in sim.present()]
+    if missing:
+        raise LatcosimError(
+            f"SUMO could not insert {', '.join(missing)}: increase platoon.spacing or move "
+            "platoon.start"
+        )
+    return Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool))
+
+
+def run(config: Config, progress: bool = True) -> Results:
+    """Run one co-simulation; returns its results, marked incomplete if it was cut short.
+
+    A ``KeyboardInterrupt`` or a :class:`LatcosimError` during the loop ends the run with
+    what was recorded so far (``meta["complete"] = False`` and ``meta["message"]``).
+    """
+    wall = time.perf_counter()
+    path = build_path(config)
+    plan_ = plan(path, config.platoon, config.vehicle.length)
+    sim = Simulation(config.road.net, config.simulation.step, config.simulation.seed,
+                     config.simulation.lateral_resolution)
+    message, complete, steps = "", False, 0
+    try:
+        platoon = insert_platoon(sim, config, path, plan_)
+        recorder = Recorder(platoon.ids)
+        try:
+            steps = loop(sim, config, path, plan_, platoon, recorder, progress)
+            complete = True
+        except KeyboardInterrupt:
+            message = f"interrupted at t = {sim.time():.2f} s"
+        except LatcosimError as exc:
+            message = str(exc)
+        if complete and platoon.off_road.any() and config.simulation.stop_off_road:
+            complete = False
+            message = "stopped: off-road vehicles " + ", ".join(
+                v for v, off in zip(platoon.ids, platoon.off_road) if off)
+    finally:
+        sumo_version = sim.version()
+        sim.close()
+    return assemble(config, path, plan_, platoon, recorder, complete, message, sumo_version,
+                    steps, time.perf_counter() - wall)
+
+
+def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
+         recorder: Recorder, progress: bool) -> int:
+    """Step until the plan's end; returns the number of steps."""
+    p, dt = config.vehicle, config.simulation.step
+    controller = make_controller(config.controller, p, config.platoon.vehicles,
+                                 config.platoon.spacing)
+    max_time = config.simulation.max_time or (
+        (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
+    bar = _progress_bar(progress, plan_)
+    state, ids, off_limit = platoon.state, platoon.ids, config.simulation.off_road_distance
+    steps = 0
+    t = sim.time()
+    try:
+        while True:
+            sim.execute_move()
+            vx = sim.speeds(ids)
+            track = path.project(state[:, vehicle.X], state[:, vehicle.Y], platoon.l)
+            e_heading = wrap_angle(state[:, vehicle.PSI] - track.heading)
+            vy, r = state[:, vehicle.VY], state[:, vehicle.R]
+            rates = error_rates(track.e_lat, e_heading, track.curvature, vx, vy, r)
+            observation = Observation(
+                t=t, x=state[:, vehicle.X], y=state[:, vehicle.Y], psi=state[:, vehicle.PSI],
+                vx=vx, vy=vy, r=r, l=track.l, e_lat=track.e_lat, e_heading=e_heading,
+                e_lat_rate=rates.e_lat, e_heading_rate=rates.e_heading, l_rate=rates.l,
+                curvature=track.curvature)
+            command = controller.steer(observation)
+            steer = np.clip(command.steer, -p.max_steer, p.max_steer)
+            platoon.off_road |= np.abs(track.e_lat) > off_limit
+            recorder.record(t, {
+                "x": observation.x, "y": observation.y, "heading": observation.psi,
+                "speed": vx, "steer": steer, "l": track.l, "e_lat": track.e_lat,
+                "e_heading": e_heading, "vy": vy, "r": r, "off_road": platoon.off_road,
+                **command.columns})
+            platoon.l = track.l
+            state = vehicle.step(state, steer, vx, dt, p)
+            platoon.state = state
+            xf, yf = vehicle.front_bumper(state, p)
+            sim.move(ids, xf, yf, vehicle.sumo_angle(state[:, vehicle.PSI]))
+            sim.step()
+            t = sim.time()
+            steps += 1
+            if steps % 10 == 0:
+                platoon.off_road |= np.array([lane == "" for lane in sim.lanes(ids)])
+                if platoon.off_road.any() and config.simulation.stop_off_road:
+                    return steps
+                if bar is not None:
+                    bar.update(max(float(_progress(plan_, platoon.l)) - bar.n, 0.0))
+            if _finished(plan_, platoon.l):
+                return steps
+            if t > max_time:
+                raise LatcosimError(
+                    f"time limit {max_time:.0f} s reached before the platoon finished "
+                    "(raise simulation.max_time, or check for a jam)")
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _finished(plan_: Plan, l: np.ndarray) -> bool:
+    return bool(np.min(l) >= plan_.finish) if plan_.closed else bool(l[0] >= plan_.finish)
+
+
+def _progress(plan_: Plan, l: np.ndarray) -> float:
+    return np.min(l) - plan_.l0[-1] if plan_.closed else l[0] - plan_.l0[0]
+
+
+def _progress_bar(enabled: bool, plan_: Plan):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    total = plan_.finish - (plan_.l0[-1] if plan_.closed else plan_.l0[0])
+    return tqdm(total=round(total), unit="m", desc="latcosim", delay=2.0, leave=False,
+                mininterval=1.0,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total} m [{elapsed}<{remaining}]")
+
+
+def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
+             recorder: Recorder, complete: bool, message: str, sumo_version: str,
+             steps: int, wall_time: float) -> Results:
+    """Turn the log into the result tables and metadata."""
+    import numpy
+    import pandas
+    import scipy
+
+    trajectory = recorder.to_frame(TRAJECTORY_COLUMNS)
+    start, end = plan_.window
+    meta: dict = {
+        "config": to_dict(config),
+        "versions": {"latcosim": __version__, "sumo": sumo_version,
+                     "python": platform.python_version(), "numpy": numpy.__version__,
+                     "scipy": scipy.__version__, "pandas": pandas.__version__},
+        "complete": complete,
+        "message": message,
+        "steps": steps,
+        "wall_time_s": round(wall_time, 3),
+        "path": {"closed": path.closed, "length": path.length,
+                 "min_abs_radius": float(1.0 / np.max(np.abs(path.curve.curvature))),
+                 "max_abs_radius": float(1.0 / max(np.min(np.abs(path.curve.curvature)), 1e-12))},
+        "initial_conditions": {
+            "l0": [float(v) for v in plan_.l0],
+            "description": "C.G.s on the desired path, heading along it, vy = r = 0, "
+                           "SUMO speed = platoon.speed; spacing C.G. to C.G. along the path",
+        },
+        "off_road": [v for v, off in zip(platoon.ids, platoon.off_road) if off],
+    }
+    if recorder.steps == 0:
+        meta.update(window={"start": start, "end": start}, string_stable=None)
+        empty = trajectory.iloc[0:0]
+        return Results(path.to_frame(), trajectory, empty, empty, meta)
+    reached = trajectory.groupby("index")["l"].max().min()
+    end = float(min(end, reached))
+    spacing = config.output.grid_spacing
+    grid = start + spacing * np.arange(int(np.floor((end - start) / spacing + 1e-9)) + 1)
+    errors = on_arc_length_grid(trajectory, grid) if end > start else trajectory.iloc[0:0]
+    summary = summarise(errors) if end > start else errors
+    meta["window"] = {"start": start, "end": end, "full_lap": bool(plan_.closed and complete)}
+    meta["string_stable"] = string_stable(summary) if len(summary) else None
+    return Results(path.to_frame(), trajectory, errors, summary, meta)

@@ -1,0 +1,72 @@
+"""Errors on a common arc-length grid, their L2 norms and the string-stability verdict.
+
+L2 norms are over arc length ``l`` of the desired path [m]:
+``||e_lat|| = sqrt(integral e_lat^2 dl)`` [m^1.5] and ``||e|| = sqrt(integral (e_lat^2 +
+e_heading^2) dl)``. Lateral string stability (the paper's Definition 1): ``||y_i|| < ||y_i-1||``
+for every follower i.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+GRID_COLUMNS = ("e_lat", "e_heading", "steer", "speed", "t")
+
+
+def monotone_rows(l: np.ndarray) -> np.ndarray:
+    """Mask of samples where ``l`` strictly exceeds every earlier sample (drops stand-stills
+    and backward steps, so interpolation in ``l`` is well defined)."""
+    running = np.maximum.accumulate(np.concatenate(([-np.inf], l[:-1])))
+    return l > running
+
+
+def on_arc_length_grid(trajectory: pd.DataFrame, grid: np.ndarray) -> pd.DataFrame:
+    """Interpolate each vehicle's log at the arc lengths ``grid`` [m].
+
+    Returns the tidy table ``vehicle, index, l, e_lat, e_heading, steer, speed, t``; values
+    outside a vehicle's recorded arc-length range are NaN.
+    """
+    frames = []
+    for (index, vehicle), log in trajectory.groupby(["index", "vehicle"], sort=True):
+        l = log["l"].to_numpy()
+        keep = monotone_rows(l)
+        columns = {"vehicle": vehicle, "index": index, "l": grid}
+        for name in GRID_COLUMNS:
+            columns[name] = np.interp(grid, l[keep], log[name].to_numpy()[keep],
+                                      left=np.nan, right=np.nan)
+        frames.append(pd.DataFrame(columns))
+    return pd.concat(frames, ignore_index=True)
+
+
+def l2_norm(values: np.ndarray, l: np.ndarray) -> float:
+    """``sqrt(integral values^2 dl)`` by the trapezoidal rule."""
+    return float(np.sqrt(np.trapezoid(values**2, l)))
+
+
+def summarise(errors: pd.DataFrame) -> pd.DataFrame:
+    """Per-vehicle norms on the grid: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat,
+    ratio_e_lat, ratio_e`` (ratios: this vehicle's norm over its predecessor's)."""
+    rows = []
+    for (index, vehicle), e in errors.groupby(["index", "vehicle"], sort=True):
+        l = e["l"].to_numpy()
+        e_lat, e_heading = e["e_lat"].to_numpy(), e["e_heading"].to_numpy()
+        rows.append({
+            "vehicle": vehicle,
+            "index": index,
+            "l2_e_lat": l2_norm(e_lat, l),
+            "l2_e": float(np.sqrt(l2_norm(e_lat, l) ** 2 + l2_norm(e_heading, l) ** 2)),
+            "max_abs_e_lat": float(np.max(np.abs(e_lat))),
+        })
+    summary = pd.DataFrame(rows)
+    summary["ratio_e_lat"] = summary["l2_e_lat"] / summary["l2_e_lat"].shift(1)
+    summary["ratio_e"] = summary["l2_e"] / summary["l2_e"].shift(1)
+    return summary
+
+
+def string_stable(summary: pd.DataFrame) -> dict[str, bool]:
+    """Definition 1 for ``y = e_lat`` and ``y = e``: every ratio below one."""
+    return {
+        "e_lat": bool((summary["ratio_e_lat"].iloc[1:] < 1.0).all()),
+        "e": bool((summary["ratio_e"].iloc[1:] < 1.0).all()),
+    }

@@ -1,0 +1,87 @@
+"""Placing a platoon on the desired path and giving every vehicle its SUMO route.
+
+Initial conditions (documented in the README): at ``t = 0`` every vehicle's C.G. is on the
+desired path, heading along it, with zero lateral velocity and yaw rate, at SUMO's speed.
+On a circuit the leader starts ``start`` metres before the start line (``l = -start``) and the
+measurement window is one full lap, ``l = 0 .. lap length``; on an open route the last vehicle
+starts near the route's beginning and the window runs from the leader's start to the last
+vehicle's position when the leader nears the route's end.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from latcosim.config import PlatoonConfig
+from latcosim.exceptions import LatcosimError
+from latcosim.path import DesiredPath
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Where the platoon starts and when a run is over.
+
+    Attributes
+    ----------
+    l0 : ndarray
+        Initial arc length of each vehicle's C.G. [m], leader first.
+    window : tuple of float
+        Arc-length window of the L2 norms ``(start, end)`` [m].
+    finish : float
+        The run ends once the last vehicle passed this arc length [m] (closed path), or once
+        the leader passed it (open path).
+    closed : bool
+        The desired path is a circuit.
+    """
+
+    l0: np.ndarray
+    window: tuple[float, float]
+    finish: float
+    closed: bool
+
+
+def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float) -> Plan:
+    """Initial arc lengths, L2 window and end condition for a platoon on ``path``."""
+    n = platoon.vehicles
+    offsets = platoon.spacing * np.arange(n)
+    margin = 2.0
+    if path.closed:
+        l0 = -platoon.start - offsets
+        if offsets[-1] + platoon.start > path.length - 20.0:
+            raise LatcosimError(
+                f"the platoon ({n} vehicles, spacing {platoon.spacing} m) is longer than the "
+                f"circuit ({path.length:.0f} m): use fewer vehicles or a smaller spacing"
+            )
+        return Plan(l0=l0, window=(0.0, path.length), finish=path.length + margin, closed=True)
+    l0 = vehicle_length + platoon.start + offsets[::-1]
+    finish = path.length - vehicle_length - margin
+    end = finish - offsets[-1]
+    if end <= l0[0] + 10.0:
+        raise LatcosimError(
+            f"the route ({path.length:.0f} m) is too short for {n} vehicles at spacing "
+            f"{platoon.spacing} m: give a longer route or fewer vehicles"
+        )
+    return Plan(l0=l0, window=(float(l0[0]), float(end)), finish=finish, closed=False)
+
+
+def vehicle_route(route: tuple[str, ...], start_edge: str, closed: bool, laps: int) -> list[str]:
+    """A vehicle's SUMO route beginning at ``start_edge``: the rest of ``route`` and, on a
+    circuit, ``laps`` further laps."""
+    if start_edge not in route:
+        raise LatcosimError(
+            f"vehicle would start on '{start_edge}', which is not on the route: "
+            "change platoon.start or platoon.spacing"
+        )
+    k = route.index(start_edge)
+    if not closed:
+        return list(route[k:])
+    return list(route[k:]) + list(route) * laps
+
+
+def laps_needed(plan_: Plan, path_length: float) -> int:
+    """Whole laps after the start edge's lap that cover the run on a circuit."""
+    distance = plan_.finish - float(np.min(plan_.l0))
+    return math.ceil(distance / path_length) + 1

@@ -1,0 +1,150 @@
+"""The one adapter to SUMO: everything that calls libsumo lives here (camelCase stays here).
+
+SUMO's conventions are kept at this boundary: positions are the *front bumper centre* [m] in
+the network frame, angles are degrees clockwise from north. Callers convert with
+:func:`latcosim.vehicle.front_bumper` and :func:`latcosim.vehicle.sumo_angle`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from latcosim.exceptions import NetworkError
+
+KEEP_POSE = 2
+"""moveToXY keepRoute bit: place the vehicle exactly, lateral offset included."""
+
+
+@dataclass(frozen=True)
+class RoadPosition:
+    """A place on SUMO's road network: ``edge`` id, ``lane`` index, ``pos`` [m] along the lane."""
+
+    edge: str
+    lane: int
+    pos: float
+
+
+class Simulation:
+    """A running SUMO simulation (libsumo, in process).
+
+    Parameters
+    ----------
+    net : Path
+        SUMO network.
+    step : float
+        Step length [s].
+    seed : int
+        SUMO's random seed.
+    lateral_resolution : float
+        Sublane width [m] (sublane model: others react to lateral offsets).
+    extra : list of str
+        Further SUMO options.
+    """
+
+    def __init__(self, net: Path, step: float, seed: int, lateral_resolution: float,
+                 extra: list[str] | None = None):
+        import libsumo
+
+        self._sumo = libsumo
+        args = [
+            "sumo", "--net-file", str(net), "--step-length", repr(step), "--seed", str(seed),
+            "--lateral-resolution", repr(lateral_resolution),
+            "--no-step-log", "true", "--duration-log.disable", "true",
+            "--collision.action", "warn", "--time-to-teleport", "-1",
+            "--no-warnings", "true",
+        ] + list(extra or [])
+        try:
+            libsumo.start(args)
+        except Exception as exc:  # noqa: BLE001 - libsumo raises its own error types
+            raise NetworkError(f"SUMO could not start on {net}: {exc}".splitlines()[0]) from None
+        self._vehicle = libsumo.vehicle
+        self._simulation = libsumo.simulation
+
+    @staticmethod
+    def version() -> str:
+        """SUMO version string."""
+        import libsumo
+
+        return str(libsumo.getVersion()[1])
+
+    def close(self) -> None:
+        """End the simulation."""
+        self._sumo.close()
+
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return self._simulation.getTime()
+
+    def add_vehicle_type(self, type_id: str, length: float, width: float, max_speed: float,
+                         sigma: float) -> None:
+        """A passenger-car type with the given size [m], speed limit [m/s] and Krauss sigma."""
+        vtype = self._sumo.vehicletype
+        vtype.copy("DEFAULT_VEHTYPE", type_id)
+        vtype.setLength(type_id, length)
+        vtype.setWidth(type_id, width)
+        vtype.setMaxSpeed(type_id, max_speed)
+        vtype.setImperfection(type_id, sigma)
+
+    def road_position(self, x_front: float, y_front: float) -> RoadPosition:
+        """The lane position of a front-bumper point [m]."""
+        edge, pos, lane = self._simulation.convertRoad(float(x_front), float(y_front))
+        return RoadPosition(edge=edge, lane=int(lane), pos=float(pos))
+
+    def add_vehicle(self, vehicle_id: str, edges: list[str], type_id: str, lane: int,
+                    pos: float, speed: float) -> None:
+        """Add a vehicle on its own route, front bumper at ``pos`` [m] of ``lane``, SUMO's
+        lane changing off."""
+        route_id = f"{vehicle_id}_route"
+        self._sumo.route.add(route_id, edges)
+        self._vehicle.add(vehicle_id, route_id, typeID=type_id, departLane=str(lane),
+                          departPos=repr(pos), departSpeed=repr(speed))
+        self._vehicle.setLaneChangeMode(vehicle_id, 0)
+
+    def present(self) -> set[str]:
+        """Ids of the vehicles currently in the simulation."""
+        return set(self._vehicle.getIDList())
+
+    def step(self) -> None:
+        """Finish the step (after :meth:`execute_move` and the pose writes) and advance time."""
+        self._simulation.step()
+
+    def execute_move(self) -> None:
+        """Run SUMO's longitudinal move of this step, before poses are written."""
+        self._simulation.executeMove()
+
+    def speeds(self, ids: list[str]) -> np.ndarray:
+        """Speeds [m/s]."""
+        get = self._vehicle.getSpeed
+        return np.array([get(i) for i in ids])
+
+    def odometers(self, ids: list[str]) -> np.ndarray:
+        """Distance driven [m]."""
+        get = self._vehicle.getDistance
+        return np.array([get(i) for i in ids])
+
+    def lanes(self, ids: list[str]) -> list[str]:
+        """Lane ids ('' for a vehicle SUMO has lost off its lanes)."""
+        get = self._vehicle.getLaneID
+        return [get(i) for i in ids]
+
+    def lateral_offsets(self, ids: list[str]) -> np.ndarray:
+        """Lateral offsets from the lane centre [m], left positive."""
+        get = self._vehicle.getLateralLanePosition
+        return np.array([get(i) for i in ids])
+
+    def front_poses(self, ids: list[str]):
+        """Front-bumper positions [m] and angles [deg, clockwise from north]: ``(x, y, angle)``."""
+        xy = np.array([self._vehicle.getPosition(i) for i in ids])
+        angle = np.array([self._vehicle.getAngle(i) for i in ids])
+        return xy[:, 0], xy[:, 1], angle
+
+    def move(self, ids: list[str], x_front: np.ndarray, y_front: np.ndarray,
+             angle_deg: np.ndarray) -> None:
+        """Place each vehicle's front bumper at ``(x, y)`` with SUMO ``angle`` (exact pose)."""
+        move = self._vehicle.moveToXY
+        for i, vid in enumerate(ids):
+            move(vid, "", -1, float(x_front[i]), float(y_front[i]), float(angle_deg[i]),
+                 KEEP_POSE)
