@@ -211,7 +211,8 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
         "wall_time_s": round(wall_time, 3),
         "path": {"closed": path.closed, "length": path.length,
                  "min_abs_radius": float(1.0 / np.max(np.abs(path.curve.curvature))),
-                 "max_abs_radius": float(1.0 / max(np.min(np.abs(path.curve.curvature)), 1e-12))},
+                 "curvature_range": [float(path.curve.curvature.min()),
+                                     float(path.curve.curvature.max())]},
         "initial_conditions": {
             "l0": [float(v) for v in plan_.l0],
             "description": "C.G.s on the desired path, heading along it, vy = r = 0, "

@@ -39,9 +39,8 @@ R_STRAIGHT = 2.9e4  # [m] radius of the near-straight arcs ("straights")
 LANE_WIDTH = 3.2  # [m]
 NUM_LANES = 2
 SPEED = 13.89  # [m/s] lane speed limit
-DS_MAX = 1.0  # [m] max. shape sampling distance
-DS_MAX_TIGHT = 0.5  # [m] max. shape sampling distance for radius < R_TIGHT
-R_TIGHT = 20.0  # [m]
+SAGITTA = 0.005  # [m] max. distance between an arc and the chords of its shape
+DS_MAX = 20.0  # [m] max. shape sampling distance
 
 # Segments of the road centre line, traversed counter-clockwise from the
 # start/finish line.  Each is (name, kind, radius [m], direction, size) with
@@ -241,7 +240,9 @@ def sample_stations(segs, s0, s1):
     """Arc lengths [m] of the shape points between s0 and s1 (both included).
 
     Every segment boundary is a shape point; inside a segment the points are
-    equally spaced with spacing <= DS_MAX (<= DS_MAX_TIGHT if radius < R_TIGHT).
+    equally spaced, with chords that stay within SAGITTA of the arc
+    (spacing sqrt(8 R SAGITTA), at most DS_MAX). Few shape points keep SUMO's
+    moveToXY fast: its cost grows with the number of lane-shape points nearby.
     """
     starts = segment_starts(segs)
     out = [s0]
@@ -249,7 +250,7 @@ def sample_stations(segs, s0, s1):
         lo, hi = max(a, s0), min(b, s1)
         if hi - lo <= 1e-9:
             continue
-        ds = DS_MAX_TIGHT if seg["radius"] < R_TIGHT else DS_MAX
+        ds = min(DS_MAX, math.sqrt(8.0 * seg["radius"] * SAGITTA))
         n = max(1, math.ceil((hi - lo) / ds - 1e-9))
         out.extend(lo + (hi - lo) * k / n for k in range(1, n + 1))
     return out
