@@ -77,7 +77,7 @@ def _colors(indices: np.ndarray) -> dict[int, Any]:
 
 def _by_vehicle(df: pd.DataFrame):
     """Iterate ``(index, rows)`` over vehicles, in platoon order."""
-    for index, rows in df.sort_values(["index"]).groupby("index", sort=True):
+    for index, rows in df.groupby("index", sort=True):  # groupby keeps the row (time) order
         yield int(index), rows
 
 
