@@ -5,8 +5,16 @@ One step, in this order (it keeps SUMO's longitudinal motion SUMO's):
 1. SUMO's longitudinal move (``executeMove``); read each platoon vehicle's new speed vx;
 2. project the C.G.s on the desired path: arc length, errors and their rates;
 3. the control law gives the steering angles;
-4. the bicycle model integrates one step with SUMO's vx;
+4. the bicycle model integrates one step with SUMO's vx; the steering angle ramps over the
+   step with the slope of the last two commands (a first-order hold), so the sampled loop
+   follows the paper's continuous-time control law to O(dt^2) instead of lagging dt/2;
 5. the poses go back to SUMO (front bumper, exact lateral offset), and SUMO ends the step.
+
+The vehicles move on the drawn road at SUMO's speed. SUMO counts lane positions in units of
+a lane's ``length``, which can differ from its drawn shape (all lanes of an edge share one
+length, so an inner lane of a curve is drawn shorter; the internal lane of a zero-size
+junction is 0.1 m long and has no extent): on such lanes SUMO's lane positions differ from
+those of a plain SUMO run by that mismatch, while speeds stay SUMO's car-following speeds.
 """
 
 from __future__ import annotations
@@ -125,6 +133,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     state, ids, off_limit = platoon.state, platoon.ids, config.simulation.off_road_distance
     steps = 0
     t = sim.time()
+    previous = None
     try:
         while True:
             sim.execute_move()
@@ -147,7 +156,10 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
                 "e_heading": e_heading, "vy": vy, "r": r, "off_road": platoon.off_road,
                 **command.columns})
             platoon.l = track.l
-            state = vehicle.step(state, steer, vx, dt, p)
+            ramp = np.zeros_like(steer) if previous is None else (steer - previous) / dt
+            ramp = (np.clip(steer + ramp * dt, -p.max_steer, p.max_steer) - steer) / dt
+            previous = steer
+            state = vehicle.step(state, steer, vx, dt, p, ramp)
             platoon.state = state
             xf, yf = vehicle.front_bumper(state, p)
             sim.move(ids, xf, yf, vehicle.sumo_angle(state[:, vehicle.PSI]))

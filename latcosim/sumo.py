@@ -65,10 +65,10 @@ class Simulation:
 
     @staticmethod
     def version() -> str:
-        """SUMO version string."""
+        """SUMO version number, e.g. ``"1.28.0"``."""
         import libsumo
 
-        return str(libsumo.getVersion()[1])
+        return str(libsumo.getVersion()[1]).removeprefix("SUMO ").strip()
 
     def close(self) -> None:
         """End the simulation."""

@@ -100,11 +100,12 @@ def derivative(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, p: BicycleP
 
 
 def rk4(func, state: np.ndarray, dt: float) -> np.ndarray:
-    """One classical Runge-Kutta step of ``d state/dt = func(state)``."""
-    k1 = func(state)
-    k2 = func(state + 0.5 * dt * k1)
-    k3 = func(state + 0.5 * dt * k2)
-    k4 = func(state + dt * k3)
+    """One classical Runge-Kutta step of ``d state/dt = func(state, tau)``, ``tau`` the time
+    since the start of the step [s]."""
+    k1 = func(state, 0.0)
+    k2 = func(state + 0.5 * dt * k1, 0.5 * dt)
+    k3 = func(state + 0.5 * dt * k2, 0.5 * dt)
+    k4 = func(state + dt * k3, dt)
     return state + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
@@ -125,15 +126,19 @@ def kinematic_velocities(delta: np.ndarray, vx: np.ndarray, p: BicycleParameters
     return p.cg_to_rear_axle * r, r
 
 
-def step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float, p: BicycleParameters):
-    """Advance the state by ``dt`` [s] with steering and speed held constant over the step."""
+def step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float, p: BicycleParameters,
+         steer_rate: np.ndarray | float = 0.0):
+    """Advance the state by ``dt`` [s] at constant speed; the steering angle starts at
+    ``delta`` [rad] and changes at ``steer_rate`` [rad/s] over the step."""
     n = substeps(vx, dt, p)
     h = dt / n
-    for _ in range(n):
-        state = rk4(lambda s: derivative(s, delta, vx, p), state, h)
+    for k in range(n):
+        start = delta + steer_rate * (k * h)
+        state = rk4(lambda s, tau, d0=start: derivative(s, d0 + steer_rate * tau, vx, p), state, h)
     slow = vx < MIN_DYNAMIC_SPEED
     if np.any(slow):
-        vy, r = kinematic_velocities(delta[slow], vx[slow], p)
+        end = np.broadcast_to(delta + steer_rate * dt, delta.shape)
+        vy, r = kinematic_velocities(end[slow], vx[slow], p)
         state[slow, VY] = vy
         state[slow, R] = r
     return state

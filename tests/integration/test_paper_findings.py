@@ -1,0 +1,102 @@
+"""The paper's findings (Section IV), reproduced in SUMO on the test track with 12 vehicles."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from latcosim import cosim
+from tests.integration.conftest import paper_config
+
+
+def test_lfp_lateral_error_norm_strictly_decreases(paper_runs):
+    result = paper_runs["paper_lfp_12"]
+    norms = result.summary.sort_values("index")["l2_e_lat"].to_numpy()
+    assert len(norms) == 12
+    assert np.all(np.diff(norms) < 0.0), norms
+    assert result.meta["string_stable"]["e_lat"] is True
+    # The decrease is substantial, not marginal: the last vehicle's norm is a fraction of the
+    # leader's, and every ratio is clearly below one.
+    assert norms[-1] < 0.1 * norms[0]
+    assert result.summary["ratio_e_lat"].iloc[1:].max() < 0.9
+
+
+def test_ff_norms_strictly_increase(paper_runs):
+    result = paper_runs["paper_ff_12"]
+    summary = result.summary.sort_values("index")
+    for column in ("l2_e_lat", "l2_e"):
+        assert np.all(np.diff(summary[column].to_numpy()) > 0.0), summary[column].to_numpy()
+    assert result.meta["string_stable"] == {"e_lat": False, "e": False}
+
+
+def test_leaders_identical_across_strategies(paper_runs):
+    """The leader's law is the same in FF and LFP: its errors must agree (an independent check
+    that the strategies differ only in the followers)."""
+    lfp = paper_runs["paper_lfp_12"].summary.set_index("index")
+    ff = paper_runs["paper_ff_12"].summary.set_index("index")
+    assert lfp.loc[1, "l2_e_lat"] == pytest.approx(ff.loc[1, "l2_e_lat"], rel=1e-5)
+
+
+@pytest.mark.parametrize("name", ["paper_lfp_12", "paper_ff_12"])
+def test_window_is_one_full_lap_for_everyone(paper_runs, name):
+    result = paper_runs[name]
+    path = result.path
+    lap = result.meta["path"]["length"]
+    assert result.meta["window"]["start"] == 0.0
+    assert result.meta["window"]["end"] == pytest.approx(lap)
+    assert result.complete
+    assert result.errors.groupby("index")["e_lat"].count().min() == len(
+        result.errors[result.errors["index"] == 1])
+    assert not result.errors["e_lat"].isna().any()
+    # The test track's desired path: ~1295 m, tightest radius ~7.4 m (the hairpin, lane 1).
+    assert lap == pytest.approx(1295.1, abs=1.0)
+    hairpin = 1.0 / np.abs(path["curvature"]).max()
+    assert 7.0 < hairpin < 7.6
+
+
+def test_ff_followers_run_off_the_road_and_are_flagged(paper_runs):
+    result = paper_runs["paper_ff_12"]
+    assert result.complete
+    assert "v12" in result.meta["off_road"]
+    last = result.trajectory[result.trajectory["vehicle"] == "v12"]
+    assert last["off_road"].any()
+    assert result.summary.set_index("index").loc[12, "max_abs_e_lat"] > 4.0
+
+
+def test_exports_follow_the_contract(paper_runs, tmp_path):
+    result = paper_runs["paper_lfp_12"]
+    out = result.export(tmp_path / "run")
+    columns = {
+        "errors.csv": ["vehicle", "index", "l", "e_lat", "e_heading", "steer", "speed", "t"],
+        "trajectory.csv": ["t", "vehicle", "index", "x", "y", "heading", "speed", "steer", "l",
+                           "e_lat", "e_heading"],
+        "path.csv": ["l", "x", "y", "heading", "curvature"],
+        "summary.csv": ["vehicle", "index", "l2_e_lat", "l2_e", "max_abs_e_lat", "ratio_e_lat",
+                        "ratio_e"],
+    }
+    for name, expected in columns.items():
+        frame = pd.read_csv(out / name)
+        assert list(frame.columns[: len(expected)]) == expected
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["complete"] is True
+    assert meta["string_stable"] == {"e_lat": True, "e": True}
+    assert meta["versions"]["sumo"].startswith("1.")
+    assert meta["config"]["platoon"]["vehicles"] == 12
+    # The errors on the grid are the trajectory's errors at the same arc length.
+    errors = pd.read_csv(out / "errors.csv")
+    v3 = errors[errors["vehicle"] == "v3"]
+    log = result.trajectory[result.trajectory["vehicle"] == "v3"]
+    assert np.interp(500.0, log["l"], log["e_lat"]) == pytest.approx(
+        np.interp(500.0, v3["l"], v3["e_lat"]), abs=1e-4)
+
+
+def test_halving_the_step_changes_the_norms_by_less_than_one_percent():
+    coarse = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4"), progress=False)
+    fine = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4", "simulation.step=0.005"),
+                     progress=False)
+    for column in ("l2_e_lat", "l2_e"):
+        a, b = coarse.summary[column].to_numpy(), fine.summary[column].to_numpy()
+        assert np.max(np.abs(a / b - 1.0)) < 0.01, (column, a, b)

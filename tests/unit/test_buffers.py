@@ -1,0 +1,173 @@
+"""Tests of the predecessor-history buffers: latcosim.history, latcosim.v2v, latcosim.sensing.
+
+References: the ring buffer keeps the last ``capacity`` samples; V2V values are linear
+interpolations in l of what was sent (checked against np.interp); a recorded circular path
+of radius R has curvature 1/R and a point at radius R - d is d to its left (CCW).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from latcosim.history import History
+from latcosim.sensing import RecordedPaths
+from latcosim.v2v import MessageBuffers
+
+
+# -- History ---------------------------------------------------------------------------------
+def test_history_ring_wraps_around_and_keeps_the_newest_samples():
+    h = History(2, ("a", "b"), capacity=4)
+    for k in range(7):
+        # Row 0 gets every sample, row 1 only the even ones.
+        h.append(np.array([True, k % 2 == 0]), {"a": np.array([k, 10 + k]) * 1.0,
+                                                "b": np.array([-k, -10 - k]) * 1.0})
+    np.testing.assert_array_equal(h.count, [7, 4])
+    np.testing.assert_array_equal(h.last("a"), [6.0, 16.0])
+    np.testing.assert_array_equal(h.last("b"), [-6.0, -16.0])
+    # Sample k of row 0 has value k; the oldest kept is 7 - 4 = 3.
+    samples = np.array([[3, 4, 5, 6], [0, 1, 2, 3]])
+    np.testing.assert_array_equal(h.take("a", samples), [[3, 4, 5, 6], [10, 12, 14, 16]])
+    # Window clipping to the stored samples: oldest..newest = 3..6 and 0..3.
+    window = h.window(np.array([1, -2]), 7)
+    np.testing.assert_array_equal(window, [[3, 3, 3, 4, 5, 6, 6], [0, 0, 0, 1, 2, 3, 3]])
+    np.testing.assert_array_equal(h.take("a", window)[0], [3, 3, 3, 4, 5, 6, 6])
+
+
+def test_history_masked_append_of_no_rows_is_a_no_op_and_empty_window_is_zero():
+    h = History(3, ("a",), capacity=8)
+    h.append(np.zeros(3, bool), {"a": np.ones(3)})
+    np.testing.assert_array_equal(h.count, 0)
+    np.testing.assert_array_equal(h.window(np.array([5, 0, -3]), 2), np.zeros((3, 2)))
+
+
+# -- MessageBuffers --------------------------------------------------------------------------
+def test_messages_are_interpolated_in_l_and_invalid_outside_the_received_range():
+    buffers = MessageBuffers(2, ("u", "v"), min_spacing=0.05)
+    sent = []
+    for k in range(40):
+        l = np.array([0.3 * k + 0.01 * k**1.5, 5.0 + 0.2 * k])
+        values = {"u": np.sin(l), "v": l**2}
+        buffers.send(l, values)
+        sent.append((l, values["u"], values["v"]))
+    l_sent = np.array([s[0] for s in sent])
+    u_sent = np.array([s[1] for s in sent])
+    v_sent = np.array([s[2] for s in sent])
+    # Row 0 ends at l = 11.7 + 2.4, row 1 covers 5.0 .. 12.8; query upwards in small steps.
+    for q0 in np.linspace(0.0, 14.0, 57):
+        query = np.array([q0, q0])
+        values, valid = buffers.receive(query)
+        for row in range(2):
+            inside = l_sent[0, row] <= q0 <= l_sent[-1, row]
+            assert valid[row] == inside
+            if inside:
+                assert values["u"][row] == pytest.approx(
+                    np.interp(q0, l_sent[:, row], u_sent[:, row]), rel=1e-12, abs=1e-15)
+                assert values["v"][row] == pytest.approx(
+                    np.interp(q0, l_sent[:, row], v_sent[:, row]), rel=1e-12)
+            else:
+                assert values["u"][row] == 0.0 and values["v"][row] == 0.0
+
+
+def test_messages_closer_than_min_spacing_are_not_kept():
+    buffers = MessageBuffers(1, ("u",), min_spacing=0.5)
+    for l, u in [(0.0, 0.0), (0.2, 100.0), (0.6, 6.0), (0.9, 100.0), (1.2, 12.0)]:
+        buffers.send(np.array([l]), {"u": np.array([u])})
+    assert buffers.history.count[0] == 3
+    values, valid = buffers.receive(np.array([0.3]))
+    assert valid[0]
+    assert values["u"][0] == pytest.approx(3.0)  # between (0, 0) and (0.6, 6)
+    values, _ = buffers.receive(np.array([0.9]))
+    assert values["u"][0] == pytest.approx(9.0)  # between (0.6, 6) and (1.2, 12)
+
+
+def test_message_window_slides_forward_over_a_long_history():
+    """More messages than the 64-sample search window: a follower driving behind keeps
+    finding the bracketing pair, including across buffer wrap-around."""
+    buffers = MessageBuffers(1, ("u",), min_spacing=0.05, history_length=20.0)
+    capacity = buffers.history.capacity
+    steps = 3 * capacity
+    for k in range(steps):
+        l_lead = 0.1 * k
+        buffers.send(np.array([l_lead]), {"u": np.array([np.cos(l_lead)])})
+        l_follow = l_lead - 10.0 + 0.013
+        if l_follow > 0.0:
+            values, valid = buffers.receive(np.array([l_follow]))
+            assert valid[0]
+            # Linear interpolation of cos between samples 0.1 m apart: error <= 0.1^2 / 8.
+            assert values["u"][0] == pytest.approx(np.cos(l_follow), abs=0.1**2 / 8 + 1e-12)
+
+
+# -- RecordedPaths ---------------------------------------------------------------------------
+@pytest.mark.parametrize("d", [0.0, 0.4, -0.4])
+def test_recorded_circle_projection_errors_and_curvature(d):
+    # 0.12 m per step: every pose is recorded (chords above min_spacing = 0.1 m).
+    radius, speed, dt = 30.0, 12.0, 0.01
+    paths = RecordedPaths(1, min_spacing=0.1, history_length=50.0)
+    gap = 15.0  # the follower is 15 m of arc behind
+    step = speed * dt / radius
+    checked = 0
+    for k in range(1000):
+        phi = k * step  # predecessor's polar angle; it heads phi + pi/2
+        paths.record(np.array([radius * np.cos(phi)]), np.array([radius * np.sin(phi)]),
+                     np.array([phi + np.pi / 2]))
+        phi_f = phi - gap / radius
+        if phi_f < 0.05:
+            continue
+        rf = radius - d
+        eps = 0.01 * np.sin(phi_f)  # heading error of the follower
+        ref = paths.project(np.array([rf * np.cos(phi_f)]), np.array([rf * np.sin(phi_f)]),
+                            np.array([phi_f + np.pi / 2 + eps]))
+        sag = (speed * dt) ** 2 / (8 * radius)
+        assert ref.e_lat[0] == pytest.approx(d, abs=1.5 * sag)
+        assert ref.curvature[0] * radius == pytest.approx(1.0, rel=1e-3)
+        # Recorded arc length (chords of 0.12 m) advances as R phi_f (see the xfail test
+        # below for its origin).
+        if checked == 0:
+            s0, phi0 = ref.s[0], phi_f
+        assert ref.s[0] - s0 == pytest.approx(radius * (phi_f - phi0),
+                                              abs=abs(d) * 0.24 / radius + 1e-3)
+        assert ref.e_heading[0] == pytest.approx(eps, abs=0.1 / radius)
+        checked += 1
+    assert checked > 800
+    assert paths.history.count[0] > paths.history.capacity  # the ring wrapped around
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "RecordedPaths.record computes the first sample's s as h.last('s') + distance from "
+    "h.last('x'/'y'), which are the buffer's zero initial values: s starts at the distance "
+    "of the first pose from the origin instead of 0 (only without seed_straight)"))
+def test_recorded_arc_length_counts_from_the_first_sample():
+    paths = RecordedPaths(1, min_spacing=0.1)
+    for x in np.arange(0.0, 2.0, 0.5):
+        paths.record(np.array([100.0 + x]), np.array([50.0]), np.zeros(1))
+    s = paths.history.take("s", np.arange(paths.history.count[0])[None, :])[0]
+    np.testing.assert_allclose(s, [0.0, 0.5, 1.0, 1.5], atol=1e-12)
+
+
+def test_recorded_path_keeps_poses_only_every_min_spacing():
+    paths = RecordedPaths(1, min_spacing=0.1)
+    for x in np.arange(0.0, 1.0, 0.03):
+        paths.record(np.array([x]), np.zeros(1), np.zeros(1))
+    xs = paths.history.take("x", np.arange(paths.history.count[0])[None, :])[0]
+    np.testing.assert_allclose(xs, [0.0, 0.12, 0.24, 0.36, 0.48, 0.6, 0.72, 0.84, 0.96],
+                               atol=1e-12)  # the first pose at least 0.1 m after the last
+    s = paths.history.take("s", np.arange(paths.history.count[0])[None, :])[0]
+    np.testing.assert_allclose(np.diff(s), np.diff(xs), atol=1e-12)
+
+
+def test_seed_straight_places_the_follower_on_the_straight_behind_its_predecessor():
+    paths = RecordedPaths(2, min_spacing=0.1)
+    psi = np.array([0.0, 0.5])
+    x, y = np.array([100.0, 10.0]), np.array([0.0, -5.0])
+    gap = np.array([20.0, 12.0])
+    paths.seed_straight(x, y, psi, 40.0, gap)
+    # Followers `gap` behind on the straight, one 0.3 m to the left, one 0.2 m to the right.
+    side = np.array([0.3, -0.2])
+    fx = x - gap * np.cos(psi) - side * np.sin(psi)
+    fy = y - gap * np.sin(psi) + side * np.cos(psi)
+    ref = paths.project(fx, fy, psi)
+    np.testing.assert_allclose(ref.e_lat, side, atol=1e-9)
+    np.testing.assert_allclose(ref.s, 40.0 - gap, atol=1e-9)
+    np.testing.assert_allclose(ref.e_heading, 0.0, atol=1e-12)
+    np.testing.assert_allclose(ref.curvature, 0.0, atol=1e-12)

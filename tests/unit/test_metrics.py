@@ -1,0 +1,141 @@
+"""Tests of latcosim.metrics: L2 norms over arc length, the arc-length grid, the verdict.
+
+Closed forms: integral of sin^2 over a period 2 pi is pi, of sin^2(k l) over 0..2 pi also pi;
+of a constant c over a length L is c^2 L; of (a l) over 0..L is a^2 L^3 / 3.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from latcosim.metrics import (
+    GRID_COLUMNS,
+    l2_norm,
+    monotone_rows,
+    on_arc_length_grid,
+    string_stable,
+    summarise,
+)
+
+
+@pytest.mark.parametrize(("values", "l", "expected"), [
+    (np.sin(np.linspace(0, 2 * np.pi, 2001)), np.linspace(0, 2 * np.pi, 2001), np.sqrt(np.pi)),
+    (np.sin(3 * np.linspace(0, 2 * np.pi, 2001)), np.linspace(0, 2 * np.pi, 2001),
+     np.sqrt(np.pi)),
+    (np.full(11, 0.5), np.linspace(0, 40.0, 11), 0.5 * np.sqrt(40.0)),
+])
+def test_l2_norm_closed_forms(values, l, expected):
+    assert l2_norm(values, l) == pytest.approx(expected, rel=1e-9)
+
+
+def test_l2_norm_of_a_ramp_converges_at_second_order():
+    # Trapezoidal rule on l^2: error (b - a) h^2 / 6 * max f'' / 2 ~ L h^2 / 6.
+    length = 3.0
+    exact = np.sqrt(length**3 / 3.0)
+    errors = []
+    for n in (31, 61):
+        l = np.linspace(0.0, length, n)
+        errors.append(abs(l2_norm(l, l) ** 2 - exact**2))
+    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.01)
+    assert l2_norm(np.linspace(0, 3, 3001), np.linspace(0, 3, 3001)) == pytest.approx(
+        exact, rel=1e-6)
+
+
+def test_l2_norm_on_a_non_uniform_grid():
+    l = np.sort(np.concatenate(([0.0, 2 * np.pi], np.random.default_rng(3).uniform(
+        0, 2 * np.pi, 20000))))
+    assert l2_norm(np.sin(l), l) == pytest.approx(np.sqrt(np.pi), rel=1e-6)
+
+
+def errors_table(amplitudes_lat, amplitudes_heading, order=None):
+    """A grid table: vehicle i has e_lat = A_i sin l and e_heading = B_i cos l on 0..2 pi."""
+    l = np.linspace(0.0, 2.0 * np.pi, 4001)
+    frames = []
+    for i, (a, b) in enumerate(zip(amplitudes_lat, amplitudes_heading)):
+        frames.append(pd.DataFrame({"vehicle": f"v{i + 1}", "index": i + 1, "l": l,
+                                    "e_lat": a * np.sin(l), "e_heading": b * np.cos(l),
+                                    "steer": 0.0, "speed": 10.0, "t": l / 10.0}))
+    if order is not None:
+        frames = [frames[k] for k in order]
+    return pd.concat(frames, ignore_index=True)
+
+
+def test_summarise_norms_and_ratios():
+    lat = [0.4, 0.3, 0.2, 0.25]
+    head = [0.01, 0.02, 0.03, 0.01]
+    summary = summarise(errors_table(lat, head))
+    assert list(summary.columns) == ["vehicle", "index", "l2_e_lat", "l2_e", "max_abs_e_lat",
+                                     "ratio_e_lat", "ratio_e"]
+    lat, head = np.array(lat), np.array(head)
+    np.testing.assert_allclose(summary["l2_e_lat"], lat * np.sqrt(np.pi), rtol=1e-9)
+    np.testing.assert_allclose(summary["l2_e"], np.sqrt(np.pi * (lat**2 + head**2)), rtol=1e-9)
+    np.testing.assert_allclose(summary["max_abs_e_lat"], lat, rtol=1e-6)
+    assert np.isnan(summary["ratio_e_lat"].iloc[0]) and np.isnan(summary["ratio_e"].iloc[0])
+    np.testing.assert_allclose(summary["ratio_e_lat"].iloc[1:], lat[1:] / lat[:-1], rtol=1e-9)
+    np.testing.assert_allclose(summary["ratio_e"].iloc[1:], np.sqrt(
+        (lat[1:] ** 2 + head[1:] ** 2) / (lat[:-1] ** 2 + head[:-1] ** 2)), rtol=1e-9)
+
+
+def test_summarise_orders_by_platoon_index_not_by_name():
+    """12 vehicles (v10 sorts before v2 as a string), rows given shuffled."""
+    lat = 0.5 * 0.9 ** np.arange(12)
+    order = np.random.default_rng(0).permutation(12)
+    summary = summarise(errors_table(lat, 0.0 * lat, order))
+    np.testing.assert_array_equal(summary["index"], np.arange(1, 13))
+    np.testing.assert_allclose(summary["ratio_e_lat"].iloc[1:], 0.9, rtol=1e-9)
+    assert string_stable(summary) == {"e_lat": True, "e": True}
+
+
+@pytest.mark.parametrize(("lat", "head", "verdict"), [
+    ([0.4, 0.3, 0.2], [0.0, 0.0, 0.0], {"e_lat": True, "e": True}),
+    ([0.4, 0.3, 0.3], [0.0, 0.0, 0.0], {"e_lat": False, "e": False}),  # ratio exactly 1
+    ([0.4, 0.45, 0.2], [0.0, 0.0, 0.0], {"e_lat": False, "e": False}),
+    ([0.4, 0.3, 0.2], [0.1, 0.3, 0.4], {"e_lat": True, "e": False}),
+    ([0.2, 0.3, 0.4], [0.0, 0.0, 0.0], {"e_lat": False, "e": False}),
+    ([0.4], [0.1], {"e_lat": True, "e": True}),  # a single vehicle: nothing to violate
+])
+def test_string_stable(lat, head, verdict):
+    assert string_stable(summarise(errors_table(lat, head))) == verdict
+
+
+def test_monotone_rows_drops_standstills_and_backward_steps():
+    l = np.array([0.0, 1.0, 1.0, 2.0, 1.5, 1.8, 3.0, 2.9, 4.0])
+    np.testing.assert_array_equal(monotone_rows(l), [True, True, False, True, False, False,
+                                                     True, False, True])
+    assert monotone_rows(np.array([5.0]))[0]
+
+
+def trajectory_log(vehicle, index, l, seed):
+    rng = np.random.default_rng(seed)
+    n = len(l)
+    return pd.DataFrame({"vehicle": vehicle, "index": index, "l": l,
+                         **{name: rng.normal(size=n) for name in GRID_COLUMNS}})
+
+
+def test_on_arc_length_grid_interpolates_each_vehicle_and_is_nan_outside():
+    lead = trajectory_log("v1", 1, np.linspace(-10.0, 120.0, 400), 1)
+    # The follower stands still a moment and steps back once (projection jitter).
+    l2 = np.concatenate((np.linspace(-40.0, 30.0, 200), [30.0, 29.9], np.linspace(30.5, 90, 150)))
+    follow = trajectory_log("v2", 2, l2, 2)
+    grid = np.arange(0.0, 100.0 + 1e-9, 0.5)
+    out = on_arc_length_grid(pd.concat([follow, lead], ignore_index=True), grid)
+    assert list(out.columns) == ["vehicle", "index", "l", *GRID_COLUMNS]
+    assert len(out) == 2 * len(grid)
+    for log in (lead, follow):
+        rows = out[out["vehicle"] == log["vehicle"].iloc[0]]
+        np.testing.assert_array_equal(rows["l"], grid)
+        l = log["l"].to_numpy()
+        keep = np.concatenate(([True], l[1:] > np.maximum.accumulate(l)[:-1]))
+        inside = (grid >= l[keep][0]) & (grid <= l[keep][-1])
+        for name in GRID_COLUMNS:
+            expected = np.interp(grid, l[keep], log[name].to_numpy()[keep])
+            np.testing.assert_allclose(rows[name].to_numpy()[inside], expected[inside],
+                                       rtol=1e-12)
+            assert rows[name].to_numpy()[~inside].size == 0 or np.all(
+                np.isnan(rows[name].to_numpy()[~inside]))
+    follower = out[out["vehicle"] == "v2"]
+    assert np.isnan(follower["e_lat"].to_numpy()[grid > 90.0]).all()
+    assert np.isfinite(follower["e_lat"].to_numpy()[grid <= 90.0]).all()
+    assert out["index"].tolist()[: len(grid)] == [1] * len(grid)  # ordered by index

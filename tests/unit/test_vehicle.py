@@ -1,0 +1,217 @@
+"""Tests of latcosim.vehicle: the planar dynamic bicycle model with linear tyres.
+
+Closed forms (derived for this model, front force ``Cf cos(delta) alpha_f``): in steady
+cornering with yaw rate r and R := vx / r, the rear axle balances ``Fr = m vx r a / L`` and
+the front ``Ff = m vx r b / L``; with ``Fr = Cr (b r - vy) / vx`` this gives
+
+    beta = vy / vx = b / R - m a vx^2 / (Cr L R),
+    delta = L / R + m vx^2 / (L R) (b / (Cf cos delta) - a / Cr)
+          ~ L / R + K_us vx^2 / R,  K_us = m / L (b / Cf - a / Cr).
+
+With constant steer and speed, (vy, r, psi) obey a linear ODE solved by a matrix exponential.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from latcosim import vehicle
+from latcosim.vehicle import PSI, VY, BicycleParameters, R, X, Y
+
+P = BicycleParameters()
+M, IZ = P.mass, P.yaw_inertia
+CF, CR = P.cornering_front, P.cornering_rear
+A, B = P.cg_to_front_axle, P.cg_to_rear_axle
+L = A + B
+
+
+def drive(delta: float, vx: float, duration: float, dt: float = 0.01, state=None):
+    """Integrate one vehicle with constant steer and speed; returns the final state."""
+    state = np.zeros((1, 5)) if state is None else state.copy()
+    for _ in range(round(duration / dt)):
+        state = vehicle.step(state, np.array([delta]), np.array([vx]), dt, P)
+    return state[0]
+
+
+def exact_lateral(delta: float, vx: float, t: float) -> np.ndarray:
+    """Exact (vy, r, psi) at time t from rest (vy = r = psi = 0), constant delta and vx."""
+    c = np.cos(delta)
+    cf = CF * c
+    system = np.array([
+        [-(cf + CR) / (M * vx), (-A * cf + B * CR) / (M * vx) - vx, 0.0, cf * delta / M],
+        [-(A * cf - B * CR) / (IZ * vx), -(A**2 * cf + B**2 * CR) / (IZ * vx), 0.0,
+         A * cf * delta / IZ],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0],
+    ])
+    return (expm(system * t) @ np.array([0.0, 0.0, 0.0, 1.0]))[:3]
+
+
+def test_table_one_defaults_and_understeer_gradient():
+    assert (M, IZ, CF, CR, A, B) == (1896.0, 3803.0, 400000.0, 381900.0, 1.2682, 1.5818)
+    assert P.wheelbase == pytest.approx(2.85)
+    k_us = M / L * (B / CF - A / CR)
+    assert P.understeer_gradient == pytest.approx(k_us, rel=1e-12)
+    assert P.understeer_gradient == pytest.approx(4.2159e-4, rel=1e-4)  # understeering
+    assert P.cg_to_front_bumper == pytest.approx(A + P.front_overhang)
+
+
+@pytest.mark.parametrize("vx", [10.0, 20.0, 30.0])
+@pytest.mark.parametrize("delta", [0.01, 0.02])
+def test_steady_state_cornering_radius(vx, delta):
+    final = drive(delta, vx, 4.0)
+    earlier = drive(delta, vx, 3.0)
+    assert final[R] == pytest.approx(earlier[R], rel=1e-7)  # steady
+    radius = vx / final[R]
+    linear = (L + P.understeer_gradient * vx**2) / delta
+    assert radius == pytest.approx(linear, rel=0.01)
+    exact = (L + M * vx**2 / L * (B / (CF * np.cos(delta)) - A / CR)) / delta
+    assert radius == pytest.approx(exact, rel=1e-6)
+    # Negative control: the understeer term matters at these speeds (1.5 % at 10 m/s).
+    assert abs(radius - L / delta) > 0.01 * radius
+
+
+@pytest.mark.parametrize("vx", [10.0, 20.0, 30.0])
+def test_steady_state_sideslip(vx):
+    delta = 0.015
+    final = drive(delta, vx, 4.0)
+    radius = vx / final[R]
+    beta = B / radius - M * A * vx**2 / (CR * L * radius)
+    assert final[VY] / vx == pytest.approx(beta, rel=0.02)
+    assert final[VY] / vx == pytest.approx(beta, rel=1e-6)
+    # The slip changes sign at vx = sqrt(b Cr L / (m a)) = 26.8 m/s.
+    critical = np.sqrt(B * CR * L / (M * A))
+    assert np.sign(final[VY]) == np.sign(critical - vx)
+
+
+def test_steady_cornering_cg_moves_on_a_circle_of_radius_speed_over_yaw_rate():
+    vx, delta, dt = 20.0, 0.02, 0.01
+    state = drive(delta, vx, 4.0)[None, :]
+    points = []
+    for _ in range(3):
+        points.append(state[0, [X, Y]].copy())
+        state = drive(delta, vx, 1.0, dt, state)[None, :]
+    (ax, ay), (bx, by), (cx, cy) = points
+    # Circumradius of the three positions.
+    ab, bc, ca = np.hypot(ax - bx, ay - by), np.hypot(bx - cx, by - cy), np.hypot(cx - ax, cy - ay)
+    area = 0.5 * abs((bx - ax) * (cy - ay) - (cx - ax) * (by - ay))
+    radius = ab * bc * ca / (4.0 * area)
+    assert radius == pytest.approx(np.hypot(vx, state[0, VY]) / state[0, R], rel=1e-6)
+
+
+@pytest.mark.parametrize(("vx", "delta"), [(10.0, 0.02), (20.0, -0.01), (2.0, 0.05)])
+def test_rk4_matches_the_exact_linear_solution(vx, delta):
+    """Constant steer from rest: (vy, r, psi) after 5 s equal the matrix-exponential
+    solution (vx = 2 m/s needs the sub-steps: |lambda| dt = 2 with dt = 0.01 s)."""
+    final = drive(delta, vx, 5.0)
+    exact = exact_lateral(delta, vx, 5.0)
+    np.testing.assert_allclose(final[[VY, R, PSI]], exact, rtol=1e-8, atol=1e-12)
+    # And in the transient (after 0.05 s), where RK4 with |lambda| h ~ 0.4 has a relative
+    # error of order (|lambda| h)^5 / 120 per step, about 1e-4.
+    early = drive(delta, vx, 0.05)
+    np.testing.assert_allclose(early[[VY, R, PSI]], exact_lateral(delta, vx, 0.05), rtol=1e-3)
+
+
+def test_halving_dt_changes_the_state_negligibly():
+    a = drive(0.02, 10.0, 5.0, dt=0.01)
+    b = drive(0.02, 10.0, 5.0, dt=0.005)
+    scale = np.array([50.0, 50.0, 1.0, 0.1, 0.1])  # typical magnitude of each component
+    assert np.max(np.abs(a - b) / scale) < 1e-6
+
+
+@pytest.mark.parametrize("vx", [1.0, 2.0, 10.0, 40.0])
+def test_substeps_keep_the_tyre_eigenvalue_step_below_one_half(vx):
+    dt = 0.01
+    n = vehicle.substeps(np.array([vx, 2.0 * vx]), dt, P)
+    rate = max((CF + CR) / (M * vx), (A**2 * CF + B**2 * CR) / (IZ * vx))
+    assert rate * dt / n <= 0.5
+    assert n == 1 or rate * dt / (n - 1) > 0.5  # and no more sub-steps than needed
+
+
+@pytest.mark.parametrize("psi0", [0.0, 0.7, -2.5])
+def test_straight_driving_with_zero_steer(psi0):
+    vx, dt, steps = 12.0, 0.01, 300
+    state = np.zeros((1, 5))
+    state[0, PSI] = psi0
+    for _ in range(steps):
+        state = vehicle.step(state, np.zeros(1), np.array([vx]), dt, P)
+    t = steps * dt
+    assert state[0, PSI] == psi0
+    assert state[0, VY] == 0.0
+    assert state[0, R] == 0.0
+    assert state[0, X] == pytest.approx(vx * t * np.cos(psi0), rel=1e-12, abs=1e-9)
+    assert state[0, Y] == pytest.approx(vx * t * np.sin(psi0), rel=1e-12, abs=1e-9)
+    if psi0 == 0.0:
+        assert state[0, Y] == 0.0
+
+
+def test_vehicles_are_independent_in_a_vectorised_step():
+    delta = np.array([0.02, -0.01, 0.0])
+    vx = np.array([10.0, 15.0, 20.0])
+    together = np.zeros((3, 5))
+    for _ in range(100):
+        together = vehicle.step(together, delta, vx, 0.01, P)
+    for i in range(3):
+        alone = drive(delta[i], vx[i], 1.0)
+        np.testing.assert_allclose(together[i], alone, rtol=1e-9, atol=1e-12)
+
+
+def test_kinematic_fallback_below_min_dynamic_speed():
+    delta = np.array([0.3, 0.3])
+    vx = np.array([0.5, 5.0])
+    assert vx[0] < vehicle.MIN_DYNAMIC_SPEED < vx[1]
+    state = vehicle.step(np.zeros((2, 5)), delta, vx, 0.01, P)
+    r_kin = vx * np.tan(delta) / L
+    assert state[0, R] == pytest.approx(r_kin[0], rel=1e-12)
+    assert state[0, VY] == pytest.approx(B * r_kin[0], rel=1e-12)  # rear axle without slip
+    # The fast vehicle keeps its dynamic state (tyres still building up force after 0.01 s).
+    assert state[1, R] < 0.9 * r_kin[1]
+    vy, r = vehicle.kinematic_velocities(delta, vx, P)
+    np.testing.assert_allclose(r, r_kin)
+    np.testing.assert_allclose(vy, B * r_kin)
+
+
+def test_front_bumper_and_centre_of_gravity_are_inverse():
+    rng = np.random.default_rng(1)
+    state = np.zeros((20, 5))
+    state[:, X] = rng.uniform(-500, 500, 20)
+    state[:, Y] = rng.uniform(-500, 500, 20)
+    state[:, PSI] = rng.uniform(-10, 10, 20)
+    xf, yf = vehicle.front_bumper(state, P)
+    np.testing.assert_allclose(np.hypot(xf - state[:, X], yf - state[:, Y]),
+                               P.cg_to_front_bumper)
+    # The bumper is ahead along the heading.
+    ahead = (xf - state[:, X]) * np.cos(state[:, PSI]) + (yf - state[:, Y]) * np.sin(
+        state[:, PSI])
+    np.testing.assert_allclose(ahead, P.cg_to_front_bumper)
+    x, y = vehicle.centre_of_gravity(xf, yf, state[:, PSI], P)
+    np.testing.assert_allclose(x, state[:, X], atol=1e-9)
+    np.testing.assert_allclose(y, state[:, Y], atol=1e-9)
+
+
+@pytest.mark.parametrize(("psi", "angle"), [(0.0, 90.0), (np.pi / 2, 0.0), (np.pi, 270.0),
+                                            (-np.pi / 2, 180.0), (np.pi / 4, 45.0),
+                                            (2 * np.pi + 0.1, 90.0 - np.degrees(0.1))])
+def test_sumo_angle(psi, angle):
+    assert vehicle.sumo_angle(psi) == pytest.approx(angle, abs=1e-9)
+    assert 0.0 <= vehicle.sumo_angle(psi) < 360.0
+    back = vehicle.yaw_from_sumo(vehicle.sumo_angle(psi))
+    assert np.mod(back - psi + np.pi, 2 * np.pi) - np.pi == pytest.approx(0.0, abs=1e-12)
+
+
+def test_yaw_from_sumo_cardinal_directions():
+    np.testing.assert_allclose(vehicle.yaw_from_sumo([0.0, 90.0, 180.0, 270.0]),
+                               [np.pi / 2, 0.0, -np.pi / 2, -np.pi])
+
+
+@pytest.mark.parametrize(("name", "value"), [
+    ("mass", 0.0), ("mass", -1.0), ("mass", float("nan")), ("yaw_inertia", 0.0),
+    ("cornering_front", -1.0), ("cornering_rear", 0.0), ("cg_to_front_axle", 0.0),
+    ("cg_to_rear_axle", -1.5), ("length", 0.0), ("width", -1.0), ("max_steer", 0.0),
+    ("front_overhang", -0.1), ("length", 2.0),
+])
+def test_bicycle_parameters_reject_invalid_values(name, value):
+    with pytest.raises(ValueError, match="vehicle"):
+        BicycleParameters(**{name: value})
