@@ -16,12 +16,19 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (the usage text stays behind ``--help``)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"latcosim: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="latcosim",
         description="SUMO co-simulation of platoon lateral control and lateral string stability.",
     )
-    commands = parser.add_subparsers(dest="command", required=True)
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = commands.add_parser(
         "run", help="run a co-simulation",
         description="Run from a config file, or without one from --net/--route/--strategy.")

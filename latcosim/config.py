@@ -276,12 +276,18 @@ def resolve_paths(data: dict, base: Path) -> dict:
 def load(data: dict, base: Path, overrides: list[str] = ()) -> Config:
     """Build a :class:`Config` from raw TOML data, paths relative to ``base``."""
     data = apply_overrides(data, list(overrides))
+    data.setdefault("output", {}).setdefault("directory", OutputConfig.directory)
     data = resolve_paths(data, Path(base))
     config = build(Config, data)
     if not config.road.net:
         raise ConfigError("road.net is missing: give the SUMO network file")
     if not config.road.route:
         raise ConfigError("road.route is missing: give the route's edges (or road.path_file)")
+    from controllers.registry import STRATEGIES
+
+    if config.controller.strategy not in STRATEGIES:
+        raise ConfigError(f"unknown controller.strategy '{config.controller.strategy}' "
+                          f"(choose one of {', '.join(STRATEGIES)})")
     return config
 
 

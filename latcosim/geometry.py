@@ -75,14 +75,15 @@ def smooth_curve(
     *,
     closed: bool,
     spacing: float = 0.2,
-    smoothing_length: float = 1.5,
+    smoothing_length: float = 1.0,
 ) -> Curve:
     """Fit a smooth arc-length curve through a polyline with kinks.
 
-    The polyline is resampled every 0.5 m, each coordinate is fitted with a cubic smoothing
-    spline in chord length (penalty ``lam = h * smoothing_length**4``, which smooths the kinks
-    of SUMO lane shapes over about ``smoothing_length`` metres and leaves arcs of radius
-    R >> smoothing_length unchanged to ``(smoothing_length / R)**4``), the spline is
+    The polyline is resampled every h = 0.5 m, each coordinate is fitted with a cubic
+    smoothing spline in chord length (penalty ``lam = smoothing_length**4 / h``, an equivalent
+    kernel of width about ``smoothing_length``, which smooths the kinks of SUMO lane shapes
+    and leaves arcs of radius R >> smoothing_length unchanged to
+    ``(smoothing_length / R)**4``), the spline is
     re-parameterised by its true arc length and sampled every ``spacing`` metres.
 
     Parameters
@@ -112,7 +113,7 @@ def smooth_curve(
         y_fit = np.concatenate((ys[-pad - 1:-1], ys, ys[1:pad + 1]))
     else:
         s_fit, x_fit, y_fit = s, xs, ys
-    lam = h * smoothing_length**4
+    lam = smoothing_length**4 / h
     fx = make_smoothing_spline(s_fit, x_fit, lam=lam)
     fy = make_smoothing_spline(s_fit, y_fit, lam=lam)
 

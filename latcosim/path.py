@@ -110,6 +110,8 @@ class DesiredPath:
     def at(self, l) -> PathPoint:
         """Interpolated path quantities at arc lengths ``l`` [m]."""
         l = np.asarray(l, dtype=float)
+        if not self.closed:
+            l = np.clip(l, 0.0, self.length)
         u = l / self.spacing
         i = np.floor(u).astype(int)
         if not self.closed:

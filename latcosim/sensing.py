@@ -54,7 +54,7 @@ class RecordedPaths:
         Half-span of the central difference giving the reference curvature [m].
     """
 
-    def __init__(self, followers: int, min_spacing: float = 0.1, history_length: float = 400.0,
+    def __init__(self, followers: int, min_spacing: float = 0.05, history_length: float = 400.0,
                  derivative_span: float = 1.0):
         capacity = int(2 ** np.ceil(np.log2(history_length / min_spacing + 1)))
         self.history = History(followers, ("x", "y", "psi", "s"), capacity)
@@ -83,7 +83,8 @@ class RecordedPaths:
         dx, dy = x - h.last("x"), y - h.last("y")
         moved = np.hypot(dx, dy)
         mask = (moved >= self.min_spacing) | (h.count == 0)
-        h.append(mask, {"x": x, "y": y, "psi": psi, "s": h.last("s") + moved})
+        s = np.where(h.count == 0, 0.0, h.last("s") + moved)
+        h.append(mask, {"x": x, "y": y, "psi": psi, "s": s})
 
     def project(self, px: np.ndarray, py: np.ndarray, psi: np.ndarray) -> ReferenceTracking:
         """Project the followers' C.G. positions ``(px, py)`` on their recorded paths."""

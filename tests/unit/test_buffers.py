@@ -121,7 +121,7 @@ def test_recorded_circle_projection_errors_and_curvature(d):
         sag = (speed * dt) ** 2 / (8 * radius)
         assert ref.e_lat[0] == pytest.approx(d, abs=1.5 * sag)
         assert ref.curvature[0] * radius == pytest.approx(1.0, rel=1e-3)
-        # Recorded arc length (chords of 0.12 m) advances as R phi_f (see the xfail test
+        # Recorded arc length (chords of 0.12 m) advances as R phi_f (see the test
         # below for its origin).
         if checked == 0:
             s0, phi0 = ref.s[0], phi_f
@@ -133,10 +133,6 @@ def test_recorded_circle_projection_errors_and_curvature(d):
     assert paths.history.count[0] > paths.history.capacity  # the ring wrapped around
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "RecordedPaths.record computes the first sample's s as h.last('s') + distance from "
-    "h.last('x'/'y'), which are the buffer's zero initial values: s starts at the distance "
-    "of the first pose from the origin instead of 0 (only without seed_straight)"))
 def test_recorded_arc_length_counts_from_the_first_sample():
     paths = RecordedPaths(1, min_spacing=0.1)
     for x in np.arange(0.0, 2.0, 0.5):

@@ -49,11 +49,6 @@ def test_minimal_config_gets_the_documented_defaults(tmp_path):
     assert config.output.grid_spacing == 0.1
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "resolve_paths only resolves path keys present in the raw data: the default "
-    "output.directory 'results/run' stays relative (to the CWD) while the same value written "
-    "in the file resolves against the file's directory; to_dict then writes the relative path "
-    "into config.toml, which resolves against the results folder when re-run"))
 def test_default_output_directory_is_resolved_like_a_given_one(tmp_path):
     defaulted = load(minimal(), tmp_path)
     given = load(minimal(output={"directory": "results/run"}), tmp_path)
@@ -274,9 +269,6 @@ def test_to_dict_round_trips_through_toml(tmp_path, overrides):
     assert isinstance(again, Config)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the default output.directory is not resolved (see above), so to_dict of a config "
-    "without [output] does not load back to the same Config from another directory"))
 def test_to_dict_round_trips_with_the_default_output_directory(tmp_path):
     write(tmp_path / "run.toml", {"road": {"net": "n.net.xml", "route": ["a"]}})
     config = load_file(tmp_path / "run.toml")

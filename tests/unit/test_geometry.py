@@ -213,20 +213,21 @@ def test_default_smoothing_of_a_36_gon_stays_far_below_the_naive_spike():
 @pytest.mark.parametrize("smoothing_length", [1.5, 3.0])
 def test_single_kink_is_spread_over_the_smoothing_length(vertex_spacing, smoothing_length):
     """Two straights meeting at a 10 degree corner: the heading turns by exactly 10 degrees,
-    the curvature integrates to it, peaks at the corner, is spread over one to three
-    smoothing lengths, and vanishes far from the corner."""
+    the curvature integrates to it, peaks at the corner and has the shape of the smoothing
+    spline's equivalent kernel (Silverman 1984), K(u) = exp(-|u|/sqrt2) sin(|u|/sqrt2 + pi/4)
+    / (2 L) with u = distance / L: peak theta K(0), so width theta / peak = 2 sqrt2 L."""
     theta = np.radians(10.0)
-    s = np.arange(0.0, 50.0 + 1e-9, vertex_spacing)
-    x = np.concatenate((s - 50.0, s[1:] * np.cos(theta)))
+    s = np.arange(0.0, 100.0 + 1e-9, vertex_spacing)
+    x = np.concatenate((s - 100.0, s[1:] * np.cos(theta)))
     y = np.concatenate((0.0 * s, s[1:] * np.sin(theta)))
     c = smooth_curve(x, y, closed=False, smoothing_length=smoothing_length)
     assert c.heading[-1] - c.heading[0] == pytest.approx(theta, rel=1e-6)
     assert np.trapezoid(c.curvature, c.l) == pytest.approx(theta, rel=1e-3)
     peak = np.argmax(c.curvature)
-    assert c.l[peak] == pytest.approx(50.0, abs=0.1)
+    assert c.l[peak] == pytest.approx(100.0, abs=0.1)
     width = theta / c.curvature[peak]
-    assert smoothing_length < width < 3.0 * smoothing_length
-    far = (np.abs(c.l - 50.0) > 5.0 * smoothing_length) & (c.l > 5.0) & (c.l < c.length - 5.0)
+    assert width == pytest.approx(2.0 * np.sqrt(2.0) * smoothing_length, rel=0.05)
+    far = (np.abs(c.l - 100.0) > 8.0 * smoothing_length) & (c.l > 5.0) & (c.l < c.length - 5.0)
     assert np.max(np.abs(c.curvature[far])) < 0.01 * c.curvature[peak]
     # The naive curvature of the same corner is a spike theta / 0.5 m.
     assert np.max(naive_curvature(x, y)) == pytest.approx(theta / 0.5, rel=1e-6)

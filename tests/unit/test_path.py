@@ -192,9 +192,6 @@ def test_open_path_projection_clips_at_the_ends():
     np.testing.assert_allclose(np.abs(track.e_lat), np.hypot(3.0, 1.0), atol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "DesiredPath.at clips the sample index but computes the fraction f = u - i after the "
-    "clip, so on an open path it extrapolates linearly beyond both ends instead of clipping"))
 def test_open_path_at_clips_at_the_ends():
     path = open_straight()
     point = path.at(np.array([-5.0, path.length + 5.0]))
