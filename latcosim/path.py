@@ -78,7 +78,7 @@ class DesiredPath:
         Half-width of the projection search window around the expected arc length [m].
     """
 
-    def __init__(self, curve: Curve, closed: bool, window: float = 10.0):
+    def __init__(self, curve: Curve, closed: bool, window: float = 3.0):
         self.curve = curve
         self.closed = closed
         self.spacing = float(curve.l[1] - curve.l[0])
