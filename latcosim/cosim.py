@@ -55,12 +55,9 @@ class Platoon:
 
 def build_path(config: Config) -> DesiredPath:
     """The desired path of ``config.road`` (reads the network)."""
-    from latcosim.network import LaneChange
-
     road = config.road
     net = read_network(road.net)
-    changes = [LaneChange(c.edge, c.pos, c.length, c.to_lane) for c in road.lane_changes]
-    polyline = route_polyline(net, list(road.route), road.lane, changes)
+    polyline = route_polyline(net, list(road.route), road.lane, list(road.lane_changes))
     return DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed)
 
 

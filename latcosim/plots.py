@@ -102,7 +102,7 @@ def _largest_error_point(trajectory: pd.DataFrame, errors: pd.DataFrame,
 
 def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFrame,
                meta: dict[str, Any], out: Path) -> Path:
-    """Travelled paths in X-Y with a zoom around the largest lateral error (Fig. 6).
+    """Travelled paths in X-Y with a zoom around the leader's largest lateral error (Fig. 6).
 
     Parameters
     ----------
@@ -138,13 +138,15 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
     ax.legend(loc="best", fontsize=8)
     ax.set_title(_title("Travelled paths", meta))
 
-    last = int(trajectory["index"].max())
-    x0, y0, e_max = _largest_error_point(trajectory, errors, last)
+    # Zoom where the leader's error is largest: every follower passes there, so the zoom shows
+    # how the error changes along the platoon (the paper's Fig. 6 inset).
+    leader = int(trajectory["index"].min())
+    x0, y0, e_max = _largest_error_point(trajectory, errors, leader)
     zoom.set_aspect("equal", adjustable="box")
     zoom.set_xlim(x0 - ZOOM_HALF_WIDTH, x0 + ZOOM_HALF_WIDTH)
     zoom.set_ylim(y0 - ZOOM_HALF_WIDTH, y0 + ZOOM_HALF_WIDTH)
     zoom.plot([x0], [y0], "rx", ms=8)
-    zoom.set_title(f"Zoom at largest |e_lat| of vehicle {last} ({e_max:+.3f} m)")
+    zoom.set_title(f"Zoom at the largest |e_lat| of vehicle {leader} ({e_max:+.3f} m)")
     return _save(fig, out)
 
 

@@ -76,6 +76,10 @@ class Results:
             lines.append(
                 f"string stable: e_lat={str(stable['e_lat']).lower()} e={str(stable['e']).lower()}"
             )
+        off_road = self.meta.get("off_road")
+        if off_road:
+            lines.append(f"off-road (|e_lat| > simulation.off_road_distance, or off SUMO's "
+                         f"lanes): {', '.join(off_road)}")
         if not self.complete:
             lines.append(f"INCOMPLETE: {self.meta.get('message', '')}")
         return "\n".join(lines)
