@@ -106,7 +106,7 @@ def analyze(p: BicycleParameters, vx: float, gains: ControllerGains) -> dict:
     k_lp, k_ld, c_out = learning_gains(gains, "e_lat")
     lateral = learned_map(loop, k_lp, k_ld, c_out)
     norm = system_norm(lateral)
-    gain = lambda w: largest_singular_value(lateral.response(w))  # noqa: E731
+    gain = lambda w: largest_singular_value(lateral.response(w))
     below = _strictly_below_one(gain, norm)
     cases["lfp/e_lat"] = {
         **_norm_entry(norm, vx),

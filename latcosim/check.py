@@ -1,0 +1,78 @@
+"""Theory against a co-simulation: measured L2 ratios against the theory's bound, and the
+co-simulated norms against the linear arc-length model driven by the same curvature.
+
+Used by ``latcosim check RESULTS_DIR``; writes ``theory_check.csv`` and ``theory_check.json``
+into the results folder.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from latcosim import config as configuration
+from latcosim.analysis import analyze
+from latcosim.exceptions import LatcosimError
+from latcosim.linear_platoon import simulate
+from latcosim.metrics import summarise
+
+
+def check(results: Path) -> dict:
+    """Compare a results folder with the theory; returns the report (also written to disk)."""
+    results = Path(results)
+    for name in ("config.toml", "path.csv", "summary.csv", "meta.json"):
+        if not (results / name).is_file():
+            raise LatcosimError(f"{results} lacks {name}: give the folder of a latcosim run")
+    config = configuration.load_file(results / "config.toml")
+    meta = json.loads((results / "meta.json").read_text())
+    measured = pd.read_csv(results / "summary.csv")
+    path = pd.read_csv(results / "path.csv")
+    gains, vx = config.controller, config.platoon.speed
+    window = meta["window"]
+    inside = (path["l"] >= window["start"]) & (path["l"] <= window["end"])
+    l, kappa = path["l"].to_numpy()[inside], path["curvature"].to_numpy()[inside]
+
+    linear = simulate(config.vehicle, vx, gains, config.platoon.vehicles, l, kappa)
+    linear["vehicle"] = linear["index"].map(dict(zip(measured["index"], measured["vehicle"])))
+    predicted = summarise(linear)
+    case = analyze(config.vehicle, vx, gains)["cases"][f"{gains.strategy}/{gains.output}"]
+    bound = case["hinf"]
+
+    table = pd.DataFrame({
+        "vehicle": measured["vehicle"],
+        "index": measured["index"],
+        "l2_e_lat": measured["l2_e_lat"],
+        "l2_e_lat_linear": predicted["l2_e_lat"].to_numpy(),
+        "ratio_e_lat": measured["ratio_e_lat"],
+        "ratio_e_lat_linear": predicted["ratio_e_lat"].to_numpy(),
+        "bound": bound,
+    })
+    table["relative_difference"] = table["l2_e_lat"] / table["l2_e_lat_linear"] - 1.0
+    ratios = table["ratio_e_lat"].iloc[1:]
+    report = {
+        "case": f"{gains.strategy}/{gains.output}",
+        "bound": bound,
+        "bound_relation": case["relation"],
+        "ratios_within_bound": None if bound is None else bool((ratios <= bound).all()),
+        "max_abs_relative_difference": float(np.max(np.abs(table["relative_difference"]))),
+        "vehicles": table.to_dict(orient="records"),
+    }
+    table.to_csv(results / "theory_check.csv", index=False)
+    (results / "theory_check.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def report_text(report: dict) -> str:
+    """Plain-text table of :func:`check`."""
+    table = pd.DataFrame(report["vehicles"])
+    lines = [table.to_string(index=False, float_format=lambda v: f"{v:.4g}")]
+    bound = report["bound"]
+    lines.append(f"case {report['case']}: bound on ratios = "
+                 f"{'unbounded' if bound is None else f'{bound:.6g}'}; ratios within bound: "
+                 f"{report['ratios_within_bound']}")
+    lines.append("co-simulation vs linear model, l2_e_lat: max |relative difference| = "
+                 f"{100 * report['max_abs_relative_difference']:.2f} %")
+    return "\n".join(lines)
