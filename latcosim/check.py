@@ -19,6 +19,10 @@ from latcosim.exceptions import LatcosimError
 from latcosim.linear_platoon import simulate
 from latcosim.metrics import summarise
 
+MILD_CURVATURE = 0.1
+"""|kappa| [1/m] up to which the small-angle linear model is expected to hold (R >= 10 m);
+the test track's 7.4 m hairpin at 10 m/s (1.4 g, steer 0.4 rad) is beyond it."""
+
 
 def check(results: Path) -> dict:
     """Compare a results folder with the theory; returns the report (also written to disk)."""
@@ -35,9 +39,24 @@ def check(results: Path) -> dict:
     inside = (path["l"] >= window["start"]) & (path["l"] <= window["end"])
     l, kappa = path["l"].to_numpy()[inside], path["curvature"].to_numpy()[inside]
 
+    names = dict(zip(measured["index"], measured["vehicle"]))
     linear = simulate(config.vehicle, vx, gains, config.platoon.vehicles, l, kappa)
-    linear["vehicle"] = linear["index"].map(dict(zip(measured["index"], measured["vehicle"])))
+    linear["vehicle"] = linear["index"].map(names)
     predicted = summarise(linear)
+    paper = simulate(config.vehicle, vx, gains, config.platoon.vehicles, l, kappa,
+                     yaw_acceleration=False)
+    paper["vehicle"] = paper["index"].map(names)
+    paper_model = summarise(paper)
+    # The same comparison before the first curve tighter than MILD_CURVATURE (on the test
+    # track: the first 880 m, up to the hairpin), where angles stay small.
+    errors = pd.read_csv(results / "errors.csv")
+    tight = np.flatnonzero(np.abs(kappa) > MILD_CURVATURE)
+    before = l[tight[0]] if len(tight) else np.inf
+    away = []
+    for index, e in errors[errors["l"] < before].groupby("index"):
+        lin = linear[linear["index"] == index]
+        predicted_e = np.interp(e["l"], lin["l"], lin["e_lat"])
+        away.append(float(np.sqrt(np.sum(e["e_lat"] ** 2) / np.sum(predicted_e**2))) - 1.0)
     case = analyze(config.vehicle, vx, gains)["cases"][f"{gains.strategy}/{gains.output}"]
     bound = case["hinf"]
 
@@ -48,9 +67,11 @@ def check(results: Path) -> dict:
         "l2_e_lat_linear": predicted["l2_e_lat"].to_numpy(),
         "ratio_e_lat": measured["ratio_e_lat"],
         "ratio_e_lat_linear": predicted["ratio_e_lat"].to_numpy(),
+        "l2_e_lat_paper_model": paper_model["l2_e_lat"].to_numpy(),
         "bound": bound,
     })
     table["relative_difference"] = table["l2_e_lat"] / table["l2_e_lat_linear"] - 1.0
+    table["relative_difference_before_tight_curve"] = away
     ratios = table["ratio_e_lat"].iloc[1:]
     report = {
         "case": f"{gains.strategy}/{gains.output}",
@@ -58,6 +79,12 @@ def check(results: Path) -> dict:
         "bound_relation": case["relation"],
         "ratios_within_bound": None if bound is None else bool((ratios <= bound).all()),
         "max_abs_relative_difference": float(np.max(np.abs(table["relative_difference"]))),
+        "mild_curvature": MILD_CURVATURE,
+        "mild_until_l": float(before),
+        "max_abs_relative_difference_mild_curves": float(
+            np.max(np.abs(table["relative_difference_before_tight_curve"]))),
+        "max_abs_relative_difference_paper_model": float(
+            np.max(np.abs(table["l2_e_lat"] / table["l2_e_lat_paper_model"] - 1.0))),
         "vehicles": table.to_dict(orient="records"),
     }
     table.to_csv(results / "theory_check.csv", index=False)
@@ -73,6 +100,11 @@ def report_text(report: dict) -> str:
     lines.append(f"case {report['case']}: bound on ratios = "
                  f"{'unbounded' if bound is None else f'{bound:.6g}'}; ratios within bound: "
                  f"{report['ratios_within_bound']}")
-    lines.append("co-simulation vs linear model, l2_e_lat: max |relative difference| = "
-                 f"{100 * report['max_abs_relative_difference']:.2f} %")
+    lines.append("co-simulation vs linear model (yaw acceleration included), l2_e_lat: max "
+                 f"|relative difference| = {100 * report['max_abs_relative_difference']:.2f} % "
+                 f"over the window, {100 * report['max_abs_relative_difference_mild_curves']:.2f}"
+                 f" % before the first curve with |kappa| > {report['mild_curvature']} 1/m "
+                 f"(l < {report['mild_until_l']:.0f} m); against the paper's "
+                 f"model (no yaw acceleration): "
+                 f"{100 * report['max_abs_relative_difference_paper_model']:.2f} %")
     return "\n".join(lines)

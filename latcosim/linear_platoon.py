@@ -24,13 +24,17 @@ from latcosim.vehicle import BicycleParameters
 
 
 def simulate(p: BicycleParameters, vx: float, gains: ControllerGains, vehicles: int,
-             l: np.ndarray, kappa: np.ndarray) -> pd.DataFrame:
+             l: np.ndarray, kappa: np.ndarray, yaw_acceleration: bool = True) -> pd.DataFrame:
     """Errors of every vehicle along ``l`` [m] for the curvature profile ``kappa`` [1/m].
 
+    ``yaw_acceleration`` keeps the path's yaw-acceleration term ``-Iz vx^2 kappa'`` (the
+    complete linearisation of the bicycle model); false gives the paper's model.
     Returns the tidy table ``index, l, e_lat, e_heading, u_ext``.
     """
     loop = closed_loop(p, vx, gains)
-    system = (loop.A, np.column_stack((loop.B_u, loop.B_kappa)), np.eye(4), np.zeros((4, 2)))
+    dkappa = np.gradient(kappa, l) if yaw_acceleration else np.zeros_like(kappa)
+    system = (loop.A, np.column_stack((loop.B_u, loop.B_kappa, loop.B_dkappa)), np.eye(4),
+              np.zeros((4, 3)))
     k_lp, k_ld, c_out = learning_gains(gains, gains.output)
     k_lp, k_ld = np.atleast_1d(k_lp), np.atleast_1d(k_ld)
     kp, kd = np.asarray(gains.k_p), np.asarray(gains.k_d)
@@ -47,7 +51,7 @@ def simulate(p: BicycleParameters, vx: float, gains: ControllerGains, vehicles: 
                      + loop.k_ff * (kappa + previous[:, 3]))
         else:
             raise ValueError(f"no linear model for strategy '{gains.strategy}'")
-        _, _, state = lsim(system, np.column_stack((u_ext, kappa)), l)
+        _, _, state = lsim(system, np.column_stack((u_ext, kappa, dkappa)), l)
         frames.append(pd.DataFrame({"index": index, "l": l, "e_lat": state[:, 0],
                                     "e_heading": state[:, 1], "u_ext": u_ext}))
         previous = state

@@ -7,7 +7,13 @@ frequency; the time-domain frequency is ``vx s`` [rad/s].
 
 Closed loop of one vehicle, state ``x = [e_lat, e_heading, e_lat', e_heading']``::
 
-    x' = A x + B_u u_ext + B_kappa kappa,     e = C_e x
+    x' = A x + B_u u_ext + B_kappa kappa + B_dkappa kappa',     e = C_e x
+
+The ``kappa'`` term is the yaw acceleration of the path, ``-Iz theta_des'' = -Iz vx^2 kappa'``
+on the right of the yaw equation (Rajamani's ``-Iz psi_des_ddot``), which the paper's model
+leaves out. It does not enter any predecessor-to-follower map (every vehicle sees the same
+path), but it shapes the transients at curvature changes: without it the linear model
+overestimates the errors of a straight-to-arc entry by about 14 %.
 
 Predecessor-to-follower relations derived from the control laws (see :func:`cases`):
 
@@ -65,8 +71,9 @@ class ClosedLoop:
     ----------
     A : ndarray (4, 4)
         State matrix [1/m] of ``x = [e_lat, e_heading, e_lat', e_heading']``.
-    B_u, B_kappa : ndarray (4,)
-        Input vectors of ``u_ext`` [rad] and of the curvature ``kappa`` [1/m].
+    B_u, B_kappa, B_dkappa : ndarray (4,)
+        Input vectors of ``u_ext`` [rad], of the curvature ``kappa`` [1/m] and of its
+        arc-length derivative ``kappa'`` [1/m^2].
     C_e : ndarray (2, 4)
         Selects ``e`` from ``x``.
     vx, k_ff : float
@@ -76,6 +83,7 @@ class ClosedLoop:
     A: np.ndarray
     B_u: np.ndarray
     B_kappa: np.ndarray
+    B_dkappa: np.ndarray
     C_e: np.ndarray
     vx: float
     k_ff: float
@@ -99,9 +107,10 @@ def closed_loop(p: BicycleParameters, vx: float, gains: ControllerGains) -> Clos
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-inv @ stiffness, -inv @ damping]])
     B_u = np.concatenate(([0.0, 0.0], inv @ pl.B))
     B_kappa = np.concatenate(([0.0, 0.0], -inv @ pl.F))
+    B_dkappa = np.concatenate(([0.0, 0.0], -inv @ np.array([0.0, p.yaw_inertia * vx * vx])))
     k_ff = gains.k_ff if gains.k_ff is not None else float(feedforward_gain(p, vx, kp[1]))
-    return ClosedLoop(A=A, B_u=B_u, B_kappa=B_kappa, C_e=np.hstack((np.eye(2), np.zeros((2, 2)))),
-                      vx=vx, k_ff=k_ff)
+    return ClosedLoop(A=A, B_u=B_u, B_kappa=B_kappa, B_dkappa=B_dkappa,
+                      C_e=np.hstack((np.eye(2), np.zeros((2, 2)))), vx=vx, k_ff=k_ff)
 
 
 def steady_state_error(loop: ClosedLoop, kappa: float = 1.0) -> np.ndarray:
@@ -161,9 +170,13 @@ def ff_increment_map(loop: ClosedLoop, k_p, k_d) -> StateSpace:
 
 
 def curvature_response(loop: ClosedLoop) -> StateSpace:
-    """Leader's error response to curvature, ``e_1 = G_kappa kappa`` (2 x 1)."""
-    return StateSpace(A=loop.A, B=(loop.B_u * loop.k_ff + loop.B_kappa)[:, None], C=loop.C_e,
-                      D=np.zeros((2, 1)))
+    """Leader's error response to curvature, ``e_1 = G_kappa kappa`` (2 x 1), the yaw
+    acceleration term included (``s C_e (sI-A)^-1 B_dkappa = C_e A (sI-A)^-1 B_dkappa``)."""
+    n = loop.A.shape[0]
+    A = np.block([[loop.A, np.zeros((n, n))], [np.zeros((n, n)), loop.A]])
+    B = np.concatenate((loop.B_u * loop.k_ff + loop.B_kappa, loop.B_dkappa))[:, None]
+    C = np.hstack((loop.C_e, loop.C_e @ loop.A))
+    return StateSpace(A=A, B=B, C=C, D=np.zeros((2, 1)))
 
 
 @dataclass(frozen=True)
