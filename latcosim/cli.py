@@ -47,6 +47,29 @@ def _parser() -> argparse.ArgumentParser:
     plot = commands.add_parser("plot", help="write the figures of a results folder")
     plot.add_argument("results", type=Path, help="results folder of a run")
     plot.add_argument("--out", type=Path, help="figure folder (default RESULTS/figures)")
+
+    analyze = commands.add_parser(
+        "analyze", help="closed loop, k_ff and the four string-stability cases of a config")
+    analyze.add_argument("config", nargs="?", type=Path, help="TOML config (default: Table I/II)")
+    analyze.add_argument("--set", dest="overrides", action="append", default=[],
+                         metavar="KEY=VALUE", help="override a config key")
+    analyze.add_argument("--json", action="store_true", help="write the result as JSON to stdout")
+    analyze.add_argument("--bode", type=Path, metavar="OUT.png", help="write the Bode magnitudes")
+
+    design = commands.add_parser(
+        "design", help="LFP learning-gain map and speed sweep (Hinf of the lateral map)")
+    design.add_argument("config", nargs="?", type=Path, help="TOML config (default: Table I/II)")
+    design.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a config key")
+    design.add_argument("--grid", default="KLP=-0.2:0:81,KLD=-1:0:81",
+                        help='learning-gain grid, default "KLP=-0.2:0:81,KLD=-1:0:81"')
+    design.add_argument("--speeds", help="speed sweep start:stop:count [m/s], e.g. 5:35:31")
+    design.add_argument("--out", type=Path, default=Path("results/design"),
+                        help="output folder (default results/design)")
+
+    check = commands.add_parser(
+        "check", help="compare a results folder with the theory and the linear model")
+    check.add_argument("results", type=Path, help="results folder of a run")
     return parser
 
 
@@ -106,11 +129,100 @@ def _plot(args) -> int:
     return 0
 
 
+def _theory_config(args):
+    from latcosim import config as configuration
+
+    if args.config is None:
+        return configuration.load({}, Path.cwd(), args.overrides, require_road=False)
+    return configuration.load_file(args.config, args.overrides, require_road=False)
+
+
+def _analyze(args) -> int:
+    import json
+
+    from latcosim.analysis import analyze, report
+
+    config = _theory_config(args)
+    result = analyze(config.vehicle, config.platoon.speed, config.controller)
+    if args.bode is not None:
+        from latcosim.theory_plots import bode
+
+        bode(config.vehicle, config.platoon.speed, config.controller, args.bode)
+    if args.json:
+        print(json.dumps(result, indent=2, allow_nan=False))
+    else:
+        print(report(result))
+        if args.bode is not None:
+            print(f"bode: {args.bode}")
+    return 0
+
+
+def _design(args) -> int:
+    from latcosim import design
+    from latcosim.theory_plots import gain_map_figure, speed_sweep_figure
+
+    config = _theory_config(args)
+    grid = design.parse_grid(args.grid)
+    gains, vx = config.controller, config.platoon.speed
+    args.out.mkdir(parents=True, exist_ok=True)
+    table = design.gain_map(config.vehicle, vx, gains, grid["KLP"], grid["KLD"])
+    top = design.best(table)
+    table.to_csv(args.out / "gain_map.csv", index=False)
+    chosen = (gains.k_lp[0], gains.k_ld[0])
+    gain_map_figure(table, chosen, top, args.out / "gain_map.png")
+    print(f"gain map at {vx:g} m/s: {table['string_stable'].mean():.0%} of the grid string "
+          f"stable; written {args.out / 'gain_map.csv'} and gain_map.png")
+    if top is None:
+        print("no string-stable learning gains on the grid")
+    else:
+        edge = (top["k_lp"] in (grid["KLP"].min(), grid["KLP"].max())
+                or top["k_ld"] in (grid["KLD"].min(), grid["KLD"].max()))
+        print(f"best gains: K_LP = {top['k_lp']:.4g}, K_LD = {top['k_ld']:.4g} (attenuation "
+              f"{top['attenuation']:.4f} for omega <= {design.BAND:g} rad/m"
+              f"{'; on the edge of the grid: widen it' if edge else ''})")
+    if args.speeds:
+        speeds = design.parse_range(args.speeds)
+        sweep = design.speed_sweep(config.vehicle, gains, speeds, grid["KLP"][::2],
+                                   grid["KLD"][::2])
+        sweep.to_csv(args.out / "speed_sweep.csv", index=False)
+        speed_sweep_figure(sweep, args.out / "speed_sweep.png")
+        stable = sweep[sweep["string_stable"]]["speed"]
+        scheduled = sweep[sweep["best_attenuation"] < 1.0]["speed"]
+        print(f"configured gains string stable at {_spans(stable)} m/s; with gains scheduled "
+              f"per speed at {_spans(scheduled)} m/s; written speed_sweep.csv and .png")
+    return 0
+
+
+def _spans(speeds) -> str:
+    """'5-25' style summary of a set of speeds (contiguous runs)."""
+    values = sorted(float(v) for v in speeds)
+    if not values:
+        return "no speed"
+    runs, start, last = [], values[0], values[0]
+    for v in values[1:]:
+        if v - last > 1.0 + 1e-9:
+            runs.append((start, last))
+            start = v
+        last = v
+    runs.append((start, last))
+    return ", ".join(f"{a:g}-{b:g}" if a != b else f"{a:g}" for a, b in runs)
+
+
+def _check(args) -> int:
+    from latcosim.check import check, report_text
+
+    print(report_text(check(args.results)))
+    return 0
+
+
+COMMANDS = {"run": _run, "plot": _plot, "analyze": _analyze, "design": _design, "check": _check}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``latcosim`` console script."""
     args = _parser().parse_args(argv)
     try:
-        return _run(args) if args.command == "run" else _plot(args)
+        return COMMANDS[args.command](args)
     except LatcosimError as exc:
         print(f"latcosim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

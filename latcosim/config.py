@@ -273,15 +273,18 @@ def resolve_paths(data: dict, base: Path) -> dict:
     return data
 
 
-def load(data: dict, base: Path, overrides: list[str] = ()) -> Config:
-    """Build a :class:`Config` from raw TOML data, paths relative to ``base``."""
+def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool = True) -> Config:
+    """Build a :class:`Config` from raw TOML data, paths relative to ``base``.
+
+    ``require_road=False`` accepts a config without a network (for the theory commands).
+    """
     data = apply_overrides(data, list(overrides))
     data.setdefault("output", {}).setdefault("directory", OutputConfig.directory)
     data = resolve_paths(data, Path(base))
     config = build(Config, data)
-    if not config.road.net:
+    if require_road and not config.road.net:
         raise ConfigError("road.net is missing: give the SUMO network file")
-    if not config.road.route:
+    if require_road and not config.road.route:
         raise ConfigError("road.route is missing: give the route's edges (or road.path_file)")
     from controllers.registry import STRATEGIES
 
@@ -291,10 +294,10 @@ def load(data: dict, base: Path, overrides: list[str] = ()) -> Config:
     return config
 
 
-def load_file(path: Path, overrides: list[str] = ()) -> Config:
+def load_file(path: Path, overrides: list[str] = (), require_road: bool = True) -> Config:
     """Load a config file with overrides; relative paths resolve against its directory."""
     path = Path(path)
-    return load(read_toml(path), path.resolve().parent, overrides)
+    return load(read_toml(path), path.resolve().parent, overrides, require_road)
 
 
 def to_dict(config: Config) -> dict:
