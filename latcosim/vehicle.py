@@ -81,6 +81,11 @@ class BicycleParameters:
 MIN_DYNAMIC_SPEED = 1.0
 """Below this speed [m/s] the tyre slip angles are ill-defined; the kinematic model is used."""
 
+FULL_DYNAMIC_SPEED = 3.0
+"""From this speed [m/s] up the dynamic model alone is used; between MIN_DYNAMIC_SPEED and
+here the lateral velocity and yaw rate blend linearly from kinematic to dynamic, so a vehicle
+slowing for a red light changes model without a jump."""
+
 
 def derivative(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, p: BicycleParameters):
     """Time derivative of the state (n x 5) for steering ``delta`` and speed ``vx`` (n,)."""
@@ -129,19 +134,38 @@ def kinematic_velocities(delta: np.ndarray, vx: np.ndarray, p: BicycleParameters
 def step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float, p: BicycleParameters,
          steer_rate: np.ndarray | float = 0.0):
     """Advance the state by ``dt`` [s] at constant speed; the steering angle starts at
-    ``delta`` [rad] and changes at ``steer_rate`` [rad/s] over the step."""
+    ``delta`` [rad] and changes at ``steer_rate`` [rad/s] over the step.
+
+    Below :data:`FULL_DYNAMIC_SPEED` the step of the kinematic model (rolling without slip)
+    is blended in, alone below :data:`MIN_DYNAMIC_SPEED`: a standing vehicle does not move.
+    """
+    start_state = state
     n = substeps(vx, dt, p)
     h = dt / n
     for k in range(n):
         start = delta + steer_rate * (k * h)
         state = rk4(lambda s, tau, d0=start: derivative(s, d0 + steer_rate * tau, vx, p), state, h)
-    slow = vx < MIN_DYNAMIC_SPEED
+    slow = vx < FULL_DYNAMIC_SPEED
     if np.any(slow):
-        end = np.broadcast_to(delta + steer_rate * dt, delta.shape)
-        vy, r = kinematic_velocities(end[slow], vx[slow], p)
-        state[slow, VY] = vy
-        state[slow, R] = r
+        rate = np.broadcast_to(steer_rate, delta.shape)[slow]
+        kinematic = _kinematic_step(start_state[slow], delta[slow], rate, vx[slow], dt, p)
+        w = np.clip((vx[slow] - MIN_DYNAMIC_SPEED) / (FULL_DYNAMIC_SPEED - MIN_DYNAMIC_SPEED),
+                    0.0, 1.0)[:, None]
+        state[slow] = w * state[slow] + (1.0 - w) * kinematic
     return state
+
+
+def _kinematic_step(state, delta, steer_rate, vx, dt: float, p: BicycleParameters):
+    """One midpoint step of the kinematic bicycle model; ``vy, r`` end at their kinematic
+    values for the end-of-step steering."""
+    vy_mid, r_mid = kinematic_velocities(delta + 0.5 * dt * steer_rate, vx, p)
+    psi_mid = state[:, PSI] + 0.5 * dt * r_mid
+    out = state.copy()
+    out[:, X] += dt * (vx * np.cos(psi_mid) - vy_mid * np.sin(psi_mid))
+    out[:, Y] += dt * (vx * np.sin(psi_mid) + vy_mid * np.cos(psi_mid))
+    out[:, PSI] += dt * r_mid
+    out[:, VY], out[:, R] = kinematic_velocities(delta + dt * steer_rate, vx, p)
+    return out
 
 
 def front_bumper(state: np.ndarray, p: BicycleParameters):

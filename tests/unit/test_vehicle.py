@@ -101,10 +101,11 @@ def test_steady_cornering_cg_moves_on_a_circle_of_radius_speed_over_yaw_rate():
     assert radius == pytest.approx(np.hypot(vx, state[0, VY]) / state[0, R], rel=1e-6)
 
 
-@pytest.mark.parametrize(("vx", "delta"), [(10.0, 0.02), (20.0, -0.01), (2.0, 0.05)])
+@pytest.mark.parametrize(("vx", "delta"), [(10.0, 0.02), (20.0, -0.01), (3.0, 0.05)])
 def test_rk4_matches_the_exact_linear_solution(vx, delta):
     """Constant steer from rest: (vy, r, psi) after 5 s equal the matrix-exponential
-    solution (vx = 2 m/s needs the sub-steps: |lambda| dt = 2 with dt = 0.01 s)."""
+    solution (vx = 3 m/s, the lowest purely dynamic speed, needs the sub-steps:
+    |lambda| dt = 1.4 with dt = 0.01 s)."""
     final = drive(delta, vx, 5.0)
     exact = exact_lateral(delta, vx, 5.0)
     np.testing.assert_allclose(final[[VY, R, PSI]], exact, rtol=1e-8, atol=1e-12)
@@ -215,3 +216,28 @@ def test_yaw_from_sumo_cardinal_directions():
 def test_bicycle_parameters_reject_invalid_values(name, value):
     with pytest.raises(ValueError, match="vehicle"):
         BicycleParameters(**{name: value})
+
+
+def test_model_blends_smoothly_from_kinematic_to_dynamic():
+    """Across the blend band the steady yaw rate changes continuously with speed: from the
+    kinematic vx tan(delta)/L below MIN_DYNAMIC_SPEED to the dynamic steady state above
+    FULL_DYNAMIC_SPEED, with no jump between neighbouring speeds."""
+    delta = 0.05
+    speeds = np.linspace(0.5, 4.0, 36)
+    r = np.array([drive(delta, v, 4.0)[R] for v in speeds])
+    kinematic = speeds * np.tan(delta) / L
+    below = speeds < vehicle.MIN_DYNAMIC_SPEED
+    np.testing.assert_allclose(r[below], kinematic[below], rtol=1e-9)
+    # Steady dynamic yaw rate from the understeer closed form (small delta).
+    dynamic = speeds * delta / (L + P.understeer_gradient * speeds**2)
+    above = speeds >= vehicle.FULL_DYNAMIC_SPEED
+    np.testing.assert_allclose(r[above], dynamic[above], rtol=2e-3)
+    # Continuity: neighbouring speeds 0.1 m/s apart differ by at most the local slope.
+    assert np.max(np.abs(np.diff(r))) < 1.5 * np.max(np.abs(np.diff(kinematic)))
+
+
+def test_standing_vehicle_does_not_drift():
+    state = np.array([[5.0, -2.0, 0.7, 0.0, 0.0]])
+    for _ in range(500):
+        state = vehicle.step(state, np.array([0.3]), np.array([0.0]), 0.01, P)
+    np.testing.assert_allclose(state[0], [5.0, -2.0, 0.7, 0.0, 0.0], atol=1e-12)
