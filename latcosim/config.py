@@ -43,7 +43,14 @@ class RoadConfig:
     lane : int
         Lane index at the start of the route (0 = rightmost).
     lane_changes : tuple of LaneChange
-        Lane changes of the desired path (``edge``, ``pos`` [m], ``length`` [m], ``to_lane``).
+        Lane changes of the desired path: ``{edge, pos, length, to_lane}`` or
+        ``{at, length, to_lane}`` with ``at`` the distance along the route [m].
+    polyline : str
+        Optional CSV file with columns ``x, y`` [m, network frame]: an explicit desired path
+        that replaces the lane-following one (the route still carries the vehicles in SUMO).
+        Closed when its ends are less than 2 m apart.
+    allow_crossing : bool
+        Accept an explicit polyline that crosses itself (a figure eight); rejected otherwise.
     """
 
     net: str = ""
@@ -51,6 +58,8 @@ class RoadConfig:
     route: tuple[str, ...] = ()
     lane: int = 0
     lane_changes: tuple[LaneChange, ...] = ()
+    polyline: str = ""
+    allow_crossing: bool = False
 
 
 @dataclass(frozen=True)
@@ -162,7 +171,8 @@ class Config:
     output: OutputConfig = field(default_factory=OutputConfig)
 
 
-PATH_KEYS = {("road", "net"), ("road", "path_file"), ("output", "directory")}
+PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"),
+             ("output", "directory")}
 
 
 def _convert(value, hint, where: str):

@@ -32,7 +32,7 @@ from latcosim.config import Config, to_dict
 from latcosim.exceptions import LatcosimError
 from latcosim.metrics import on_arc_length_grid, string_stable, summarise
 from latcosim.network import read_network, route_polyline
-from latcosim.path import DesiredPath, wrap_angle
+from latcosim.path import DesiredPath, read_polyline, wrap_angle
 from latcosim.platoon import Plan, laps_needed, plan, vehicle_route
 from latcosim.recorder import Recorder
 from latcosim.results import Results
@@ -58,6 +58,9 @@ def build_path(config: Config) -> DesiredPath:
     road = config.road
     net = read_network(road.net)
     polyline = route_polyline(net, list(road.route), road.lane, list(road.lane_changes))
+    if road.polyline:
+        x, y, closed = read_polyline(road.polyline, road.allow_crossing)
+        return DesiredPath.from_polyline(x, y, closed)
     return DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed)
 
 

@@ -186,3 +186,30 @@ def project_on_windows(px: np.ndarray, py: np.ndarray, wx: np.ndarray, wy: np.nd
     distance = np.sqrt(d2[rows, k])
     offset = np.where(cross >= 0.0, distance, -distance)
     return Projection(index=k, fraction=t[rows, k], offset=offset, distance=distance)
+
+
+def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
+    """Whether two non-adjacent segments of a polyline intersect (O(n^2), vectorised per
+    segment)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if closed:
+        x, y = np.append(x, x[0]), np.append(y, y[0])
+    ax, ay, bx, by = x[:-1], y[:-1], x[1:], y[1:]
+    n = len(ax)
+
+    def orientation(px, py, qx, qy, rx, ry):
+        return np.sign((qx - px) * (ry - py) - (qy - py) * (rx - px))
+
+    for i in range(n - 2):
+        j = np.arange(i + 2, n)
+        if closed and i == 0:
+            j = j[j != n - 1]
+        if len(j) == 0:
+            continue
+        d1 = orientation(ax[i], ay[i], bx[i], by[i], ax[j], ay[j])
+        d2 = orientation(ax[i], ay[i], bx[i], by[i], bx[j], by[j])
+        d3 = orientation(ax[j], ay[j], bx[j], by[j], ax[i], ay[i])
+        d4 = orientation(ax[j], ay[j], bx[j], by[j], bx[i], by[i])
+        if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
+            return True
+    return False

@@ -18,7 +18,7 @@ from latcosim.geometry import polyline_length
 
 @dataclass(frozen=True)
 class LaneChange:
-    """A lane change of the desired path.
+    """A lane change of the desired path, placed by ``edge`` and ``pos`` or by ``at``.
 
     Attributes
     ----------
@@ -27,15 +27,20 @@ class LaneChange:
     pos : float
         Lane position where the change starts [m, SUMO lane-length units].
     length : float
-        Length of the change along the edge [m].
+        Length of the change along the edge [m], positive.
     to_lane : int
         Lane index after the change.
+    at : float or None
+        Alternatively, where the change starts as a distance along the route [m] (SUMO
+        lengths of the lanes driven, internal lanes included); ``edge`` and ``pos`` are then
+        derived from it.
     """
 
-    edge: str
-    pos: float
-    length: float
-    to_lane: int
+    edge: str = ""
+    pos: float = 0.0
+    length: float = 0.0
+    to_lane: int = -1
+    at: float | None = None
 
 
 @dataclass(frozen=True)
@@ -116,6 +121,25 @@ def _edge_points(edge, lane: int, changes: list[LaneChange], spacing: float):
     return np.array(points), current
 
 
+def _place(net, edges: list[str], change: LaneChange) -> LaneChange:
+    """Turn a lane change given by distance ``at`` along the route into ``edge`` and ``pos``
+    (distances from the lengths of lane 0 and of the internal lanes between edges)."""
+    from dataclasses import replace
+
+    start = 0.0
+    for k, edge_id in enumerate(edges):
+        edge = net.getEdge(edge_id)
+        length = edge.getLanes()[0].getLength()
+        if change.at < start + length:
+            return replace(change, edge=edge_id, pos=max(change.at - start, 0.0), at=None)
+        start += length
+        if k + 1 < len(edges):
+            conn = _connection(edge, net.getEdge(edges[k + 1]), 0)
+            via = conn.getViaLaneID() if conn is not None else ""
+            start += net.getLane(via).getLength() if via else 0.0
+    raise NetworkError(f"lane change at {change.at} m lies beyond the route ({start:.0f} m)")
+
+
 def _connection(edge, next_edge, lane: int):
     """The connection from ``lane`` of ``edge`` to ``next_edge``, keeping the lane index if possible."""
     options = [c for c in edge.getOutgoing().get(next_edge, []) if c.getFromLane().getIndex() == lane]
@@ -161,6 +185,7 @@ def route_polyline(
     for e in edges:
         if e not in known:
             raise NetworkError(f"route edge '{e}' is not in the network (check the edge ids)")
+    lane_changes = [_place(net, edges, c) if c.at is not None else c for c in lane_changes]
     for change in lane_changes:
         if change.edge not in edges:
             raise NetworkError(f"lane change on edge '{change.edge}' which is not on the route")

@@ -12,7 +12,14 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from latcosim.geometry import Curve, project_on_windows, smooth_curve
+from latcosim.exceptions import LatcosimError
+from latcosim.geometry import (
+    Curve,
+    crosses_itself,
+    polyline_length,
+    project_on_windows,
+    smooth_curve,
+)
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
@@ -170,3 +177,35 @@ class DesiredPath:
         return pd.DataFrame(
             {"l": c.l, "x": c.x, "y": c.y, "heading": c.heading, "curvature": c.curvature}
         )
+
+
+def read_polyline(path, allow_crossing: bool = False):
+    """An explicit desired path from a CSV with columns ``x, y`` [m]: ``(x, y, closed)``.
+
+    Closed when the ends are less than 2 m apart. Raises :class:`LatcosimError` for a missing
+    or malformed file, fewer than 2 distinct points or less than 10 m, and a polyline that
+    crosses itself unless ``allow_crossing``.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise LatcosimError(f"desired-path polyline not found: {path}")
+    try:
+        table = pd.read_csv(path)
+        x, y = table["x"].to_numpy(float), table["y"].to_numpy(float)
+    except (KeyError, ValueError, pd.errors.ParserError) as exc:
+        raise LatcosimError(f"{path} needs numeric columns x, y [m] ({exc})".splitlines()[0]) from None
+    keep = np.concatenate(([True], np.hypot(np.diff(x), np.diff(y)) > 1e-3))
+    x, y = x[keep], y[keep]
+    length = polyline_length(x, y)[-1] if len(x) > 1 else 0.0
+    if len(x) < 2 or length < 10.0:
+        raise LatcosimError(f"desired-path polyline {path} is too short ({len(x)} points, "
+                            f"{length:.1f} m): give at least 10 m")
+    closed = bool(np.hypot(x[-1] - x[0], y[-1] - y[0]) < 2.0) and length > 20.0
+    if closed:
+        x, y = x[:-1], y[:-1]
+    if not allow_crossing and crosses_itself(x, y, closed):
+        raise LatcosimError(f"desired-path polyline {path} crosses itself: fix it, or set "
+                            "road.allow_crossing = true for a figure eight")
+    return x, y, closed
