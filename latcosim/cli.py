@@ -158,6 +158,8 @@ def _analyze(args) -> int:
 
 
 def _design(args) -> int:
+    import numpy as np
+
     from latcosim import design
     from latcosim.theory_plots import gain_map_figure, speed_sweep_figure
 
@@ -182,6 +184,8 @@ def _design(args) -> int:
               f"{'; on the edge of the grid: widen it' if edge else ''})")
     if args.speeds:
         speeds = design.parse_range(args.speeds)
+        if not np.all(np.isfinite(speeds)) or np.any(speeds <= 0.0):
+            raise LatcosimError(f"--speeds must be positive [m/s], got '{args.speeds}'")
         sweep = design.speed_sweep(config.vehicle, gains, speeds, grid["KLP"][::2],
                                    grid["KLD"][::2])
         sweep.to_csv(args.out / "speed_sweep.csv", index=False)

@@ -51,6 +51,9 @@ class RoadConfig:
         Closed when its ends are less than 2 m apart.
     allow_crossing : bool
         Accept an explicit polyline that crosses itself (a figure eight); rejected otherwise.
+    sumocfg : str
+        Optional SUMO configuration (``.sumocfg``): its network, demand and options run
+        untouched around the platoon; ``net`` defaults to its network.
     """
 
     net: str = ""
@@ -60,6 +63,7 @@ class RoadConfig:
     lane_changes: tuple[LaneChange, ...] = ()
     polyline: str = ""
     allow_crossing: bool = False
+    sumocfg: str = ""
 
 
 @dataclass(frozen=True)
@@ -81,12 +85,27 @@ class PlatoonConfig:
         Initial C.G.-to-C.G. distance between consecutive vehicles [m].
     start : float
         Distance of the leader before the start of the measurement window [m].
+    source : str
+        Where the platoon comes from: ``"insert"`` (latcosim inserts it on the route at
+        ``depart``), ``"type"`` (the first ``vehicles`` vehicles of ``vehicle_type`` in the
+        scenario's own demand) or ``"ids"`` (the scenario's vehicles ``ids``). Adopted
+        vehicles are taken over once all of them are on the road.
+    vehicle_type : str
+        Vehicle type of the platoon for ``source = "type"``.
+    ids : tuple of str
+        Vehicle ids, leader first, for ``source = "ids"``.
+    depart : float
+        Insertion time [s] for ``source = "insert"``; the scenario runs until then.
     """
 
     vehicles: int = 6
     speed: float = 10.0
     spacing: float = 20.0
     start: float = 10.0
+    source: str = "insert"
+    vehicle_type: str = ""
+    ids: tuple[str, ...] = ()
+    depart: float = 0.0
 
     def __post_init__(self):
         if self.vehicles < 1:
@@ -97,6 +116,15 @@ class PlatoonConfig:
             raise ValueError(f"platoon.spacing must be positive [m], got {self.spacing}")
         if self.start < 0.0:
             raise ValueError(f"platoon.start must not be negative [m], got {self.start}")
+        if self.source not in ("insert", "type", "ids"):
+            raise ValueError(f"platoon.source must be insert, type or ids, got '{self.source}'")
+        if self.source == "type" and not self.vehicle_type:
+            raise ValueError("platoon.source = 'type' needs platoon.vehicle_type")
+        if self.source == "ids" and len(self.ids) != self.vehicles:
+            raise ValueError(f"platoon.ids lists {len(self.ids)} vehicles but "
+                             f"platoon.vehicles = {self.vehicles}: make them agree")
+        if self.depart < 0.0:
+            raise ValueError("platoon.depart must not be negative [s]")
 
 
 @dataclass(frozen=True)
@@ -120,6 +148,9 @@ class SimulationConfig:
         End the run (as incomplete) when a vehicle goes off-road, instead of continuing.
     max_time : float
         Time limit [s]; 0 derives it from the path length and speed.
+    gui : bool
+        Run in sumo-gui through TraCI (needs a display); the platoon is drawn at its true
+        pose, off-centre where its errors say so.
     """
 
     step: float = 0.01
@@ -129,6 +160,7 @@ class SimulationConfig:
     off_road_distance: float = 4.0
     stop_off_road: bool = False
     max_time: float = 0.0
+    gui: bool = False
 
     def __post_init__(self):
         if not 0.0 < self.step <= 1.0:
@@ -172,7 +204,7 @@ class Config:
 
 
 PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"),
-             ("output", "directory")}
+             ("road", "sumocfg"), ("output", "directory")}
 
 
 def _convert(value, hint, where: str):
@@ -291,10 +323,15 @@ def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool =
     data = apply_overrides(data, list(overrides))
     data.setdefault("output", {}).setdefault("directory", OutputConfig.directory)
     data = resolve_paths(data, Path(base))
+    road = data.get("road", {})
+    if road.get("sumocfg") and not road.get("net"):
+        from latcosim.network import net_of_sumocfg
+
+        road["net"] = str(net_of_sumocfg(Path(road["sumocfg"])))
     config = build(Config, data)
     if require_road and not config.road.net:
-        raise ConfigError("road.net is missing: give the SUMO network file")
-    if require_road and not config.road.route:
+        raise ConfigError("road.net is missing: give the SUMO network file (or road.sumocfg)")
+    if require_road and not config.road.route and config.platoon.source == "insert":
         raise ConfigError("road.route is missing: give the route's edges (or road.path_file)")
     from controllers.registry import STRATEGIES
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,7 +33,7 @@ from latcosim.exceptions import LatcosimError
 from latcosim.metrics import on_arc_length_grid, string_stable, summarise
 from latcosim.network import read_network, route_polyline
 from latcosim.path import DesiredPath, read_polyline, wrap_angle
-from latcosim.platoon import Plan, laps_needed, plan, vehicle_route
+from latcosim.platoon import Plan, laps_needed, plan, plan_from, vehicle_route
 from latcosim.recorder import Recorder
 from latcosim.results import Results
 from latcosim.sumo import Simulation
@@ -88,6 +88,77 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
     return Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool))
 
 
+def start_simulation(config: Config) -> Simulation:
+    """Start SUMO for ``config`` (its .sumocfg if any)."""
+    s, road = config.simulation, config.road
+    return Simulation(road.net, s.step, s.seed, s.lateral_resolution,
+                      sumocfg=road.sumocfg or None, gui=s.gui)
+
+
+def wait_for_platoon(sim: Simulation, config: Config) -> list[str]:
+    """Run the scenario until the platoon's vehicles are all on the road; their ids in
+    departure order (leader first)."""
+    pc, limit = config.platoon, config.simulation.max_time or 3600.0
+    if pc.source == "type" and pc.vehicle_type not in sim.vehicle_types():
+        known = ", ".join(sorted(t for t in sim.vehicle_types() if not t.startswith("DEFAULT")))
+        raise LatcosimError(f"vehicle type '{pc.vehicle_type}' is not in the scenario "
+                            f"(types: {known or 'none'}): fix platoon.vehicle_type")
+    chosen: list[str] = list(pc.ids)
+    while True:
+        present = sim.present()
+        if pc.source == "type":
+            for vid in sim.departed():
+                if len(chosen) < pc.vehicles and sim.type_of(vid) == pc.vehicle_type:
+                    chosen.append(vid)
+        if len(chosen) == pc.vehicles and all(v in present for v in chosen):
+            return chosen
+        gone = [v for v in chosen if v not in present and v in sim.arrived_so_far]
+        if gone:
+            raise LatcosimError(f"platoon vehicle {gone[0]} left the scenario before the "
+                                "whole platoon was on the road")
+        if sim.time() > limit:
+            raise LatcosimError(
+                f"only {len([v for v in chosen if v in present])} of {pc.vehicles} platoon "
+                f"vehicles were on the road by t = {limit:.0f} s: check platoon.vehicle_type "
+                "/ platoon.ids and the demand, or raise simulation.max_time")
+        sim.step()
+
+
+def adopt_platoon(sim: Simulation, config: Config) -> tuple[Config, list[str]]:
+    """The desired path of adopted vehicles: the leader's route from the last vehicle's
+    edge, on the last vehicle's lane. Returns the config with that route and the ids."""
+    ids = wait_for_platoon(sim, config)
+    leader_route = list(sim.routes([ids[0]])[0])
+    last_edge = sim.route_ahead(ids[-1])[0]
+    if last_edge not in leader_route:
+        raise LatcosimError(f"platoon vehicle {ids[-1]} is on '{last_edge}', not on the "
+                            f"leader's route: the platoon must share one route")
+    route = leader_route[leader_route.index(last_edge):]
+    for vid in ids:
+        if sim.route_ahead(vid)[0] not in route:
+            raise LatcosimError(f"platoon vehicle {vid} is off the leader's route")
+    road = replace(config.road, route=tuple(route), lane=sim.lane_index(ids[-1]))
+    return replace(config, road=road), ids
+
+
+def adopted_state(sim: Simulation, config: Config, path: DesiredPath,
+                  ids: list[str]) -> tuple[Platoon, Plan]:
+    """Model state of adopted vehicles from their SUMO poses, ordered along the path."""
+    p = config.vehicle
+    xf, yf, angle = sim.front_poses(ids)
+    psi = vehicle.yaw_from_sumo(angle)
+    x, y = vehicle.centre_of_gravity(xf, yf, psi, p)
+    l0 = path.locate(x, y)
+    order = np.argsort(-l0)
+    state = np.zeros((len(ids), 5))
+    state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = x, y, np.unwrap(psi)
+    state = state[order]
+    ordered = [ids[k] for k in order]
+    sim.take_over(ordered)
+    return (Platoon(ids=ordered, state=state, l=l0[order], off_road=np.zeros(len(ids), bool)),
+            plan_from(path, l0[order], p.length))
+
+
 def run(config: Config, progress: bool = True) -> Results:
     """Run one co-simulation; returns its results, marked incomplete if it was cut short.
 
@@ -95,13 +166,19 @@ def run(config: Config, progress: bool = True) -> Results:
     what was recorded so far (``meta["complete"] = False`` and ``meta["message"]``).
     """
     wall = time.perf_counter()
-    path = build_path(config)
-    plan_ = plan(path, config.platoon, config.vehicle.length)
-    sim = Simulation(config.road.net, config.simulation.step, config.simulation.seed,
-                     config.simulation.lateral_resolution)
+    if config.platoon.source == "insert":
+        path = build_path(config)
+        plan_ = plan(path, config.platoon, config.vehicle.length)
+    sim = start_simulation(config)
     message, complete, steps = "", False, 0
     try:
-        platoon = insert_platoon(sim, config, path, plan_)
+        if config.platoon.source == "insert":
+            sim.run_until(config.platoon.depart)
+            platoon = insert_platoon(sim, config, path, plan_)
+        else:
+            config, ids = adopt_platoon(sim, config)
+            path = build_path(config)
+            platoon, plan_ = adopted_state(sim, config, path, ids)
         recorder = Recorder(platoon.ids)
         try:
             steps = loop(sim, config, path, plan_, platoon, recorder, progress)

@@ -39,8 +39,8 @@ def parse_range(text: str) -> np.ndarray:
         values = np.linspace(float(start), float(stop), int(count))
     except ValueError:
         raise LatcosimError(f"range '{text}' must be start:stop:count, e.g. -0.2:0:81") from None
-    if len(values) < 1:
-        raise LatcosimError(f"range '{text}' needs a count of at least 1")
+    if len(values) < 1 or not np.all(np.isfinite(values)):
+        raise LatcosimError(f"range '{text}' needs finite bounds and a count of at least 1")
     return values
 
 

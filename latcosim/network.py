@@ -73,6 +73,22 @@ def read_network(path: Path):
         raise NetworkError(f"cannot read SUMO network {path}: {exc}".splitlines()[0]) from None
 
 
+def net_of_sumocfg(path: Path) -> Path:
+    """The network file named by a ``.sumocfg`` (``<net-file value=...>``), resolved against it."""
+    from xml.etree import ElementTree
+
+    path = Path(path)
+    if not path.is_file():
+        raise NetworkError(f"SUMO configuration not found: {path}")
+    try:
+        node = ElementTree.parse(path).getroot().find(".//net-file")
+    except ElementTree.ParseError as exc:
+        raise NetworkError(f"malformed SUMO configuration {path}: {exc}") from None
+    if node is None or not node.get("value"):
+        raise NetworkError(f"{path} names no net-file: add one or give road.net")
+    return (path.parent / node.get("value").split(",")[0]).resolve()
+
+
 def _point_at(shape: np.ndarray, fraction: float) -> np.ndarray:
     """Point at ``fraction`` (0..1) of the drawn length of a polyline ``shape`` (k x 2)."""
     s = polyline_length(shape[:, 0], shape[:, 1])

@@ -85,3 +85,20 @@ def laps_needed(plan_: Plan, path_length: float) -> int:
     """Whole laps after the start edge's lap that cover the run on a circuit."""
     distance = plan_.finish - float(np.min(plan_.l0))
     return math.ceil(distance / path_length) + 1
+
+
+def plan_from(path: DesiredPath, l0: np.ndarray, vehicle_length: float) -> Plan:
+    """Window and end of a platoon already on the road at arc lengths ``l0`` (leader first):
+    the window starts at the leader's place, so every vehicle has data over all of it."""
+    margin = 2.0
+    if path.closed:
+        start = float(l0[0])
+        return Plan(l0=l0, window=(start, start + path.length),
+                    finish=start + path.length + margin, closed=True)
+    finish = path.length - vehicle_length - margin
+    end = finish - float(l0[0] - l0[-1])
+    if end <= l0[0] + 10.0:
+        raise LatcosimError(
+            f"the platoon's route ahead ({path.length - l0[0]:.0f} m) is too short for a "
+            "measurement window: the platoon spans it already")
+    return Plan(l0=l0, window=(float(l0[0]), float(end)), finish=finish, closed=False)

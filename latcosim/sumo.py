@@ -28,40 +28,53 @@ class RoadPosition:
 
 
 class Simulation:
-    """A running SUMO simulation (libsumo, in process).
+    """A running SUMO simulation: libsumo in process, or sumo-gui through TraCI.
 
     Parameters
     ----------
     net : Path
-        SUMO network.
+        SUMO network (ignored when ``sumocfg`` names one).
     step : float
         Step length [s].
     seed : int
         SUMO's random seed.
     lateral_resolution : float
         Sublane width [m] (sublane model: others react to lateral offsets).
+    sumocfg : Path or None
+        A SUMO configuration whose network, demand and options the run keeps.
+    gui : bool
+        Run sumo-gui through TraCI (needs a display) instead of libsumo.
     extra : list of str
         Further SUMO options.
     """
 
     def __init__(self, net: Path, step: float, seed: int, lateral_resolution: float,
+                 sumocfg: Path | None = None, gui: bool = False,
                  extra: list[str] | None = None):
-        import libsumo
+        if gui:
+            import sumolib
+            import traci
 
-        self._sumo = libsumo
+            self._sumo, binary = traci, sumolib.checkBinary("sumo-gui")
+        else:
+            import libsumo
+
+            self._sumo, binary = libsumo, "sumo"
+        scenario = ["-c", str(sumocfg)] if sumocfg else ["--net-file", str(net)]
         args = [
-            "sumo", "--net-file", str(net), "--step-length", repr(step), "--seed", str(seed),
+            binary, *scenario, "--step-length", repr(step), "--seed", str(seed),
             "--lateral-resolution", repr(lateral_resolution),
             "--no-step-log", "true", "--duration-log.disable", "true",
             "--collision.action", "warn", "--time-to-teleport", "-1",
             "--no-warnings", "true",
-        ] + list(extra or [])
+        ] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + list(extra or [])
         try:
-            libsumo.start(args)
-        except Exception as exc:  # noqa: BLE001 - libsumo raises its own error types
-            raise NetworkError(f"SUMO could not start on {net}: {exc}".splitlines()[0]) from None
-        self._vehicle = libsumo.vehicle
-        self._simulation = libsumo.simulation
+            self._sumo.start(args)
+        except Exception as exc:  # noqa: BLE001 - libsumo and traci raise their own types
+            where = sumocfg or net
+            raise NetworkError(f"SUMO could not start on {where}: {exc}".splitlines()[0]) from None
+        self._vehicle = self._sumo.vehicle
+        self._simulation = self._sumo.simulation
 
     @staticmethod
     def version() -> str:
@@ -106,6 +119,55 @@ class Simulation:
     def present(self) -> set[str]:
         """Ids of the vehicles currently in the simulation."""
         return set(self._vehicle.getIDList())
+
+    def vehicle_types(self) -> set[str]:
+        """Ids of the vehicle types known to the simulation."""
+        return set(self._sumo.vehicletype.getIDList())
+
+    def type_of(self, vehicle_id: str) -> str:
+        """Vehicle type id of a vehicle."""
+        return self._vehicle.getTypeID(vehicle_id)
+
+    def route_ahead(self, vehicle_id: str) -> list[str]:
+        """The edges of a vehicle's route from its current edge on."""
+        route = list(self._vehicle.getRoute(vehicle_id))
+        return route[max(self._vehicle.getRouteIndex(vehicle_id), 0):]
+
+    def lane_index(self, vehicle_id: str) -> int:
+        """Index of the vehicle's current lane."""
+        return int(self._vehicle.getLaneIndex(vehicle_id))
+
+    def take_over(self, ids: list[str]) -> None:
+        """Switch SUMO's lane changing off for vehicles latcosim steers."""
+        for vid in ids:
+            self._vehicle.setLaneChangeMode(vid, 0)
+
+    def set_route(self, vehicle_id: str, edges: list[str]) -> None:
+        """Give a vehicle a new route starting at its current edge."""
+        self._vehicle.setRoute(vehicle_id, edges)
+
+    def route_index(self, vehicle_id: str) -> int:
+        """Index of the current edge in the vehicle's route (-1 before insertion)."""
+        return int(self._vehicle.getRouteIndex(vehicle_id))
+
+    def routes(self, ids: list[str]) -> list[tuple[str, ...]]:
+        """The vehicles' current routes."""
+        get = self._vehicle.getRoute
+        return [tuple(get(i)) for i in ids]
+
+    def departed(self) -> list[str]:
+        """Vehicles that entered the road in the last step."""
+        return list(self._simulation.getDepartedIDList())
+
+    @property
+    def arrived_so_far(self) -> set[str]:
+        """Vehicles that reached the end of their route in the last step."""
+        return set(self._simulation.getArrivedIDList())
+
+    def run_until(self, t: float) -> None:
+        """Step the scenario until time ``t`` [s]."""
+        while self._simulation.getTime() < t - 1e-9:
+            self._simulation.step()
 
     def step(self) -> None:
         """Finish the step (after :meth:`execute_move` and the pose writes) and advance time."""
