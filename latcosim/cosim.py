@@ -124,6 +124,15 @@ def wait_for_platoon(sim: Simulation, config: Config) -> list[str]:
         sim.step()
 
 
+def one_lap(route: list[str]) -> list[str]:
+    """A route that repeats a lap (``A B C A B C A``) reduced to the lap (``A B C``), so the
+    desired path is the circuit; other routes unchanged."""
+    for period in range(1, len(route) // 2 + 1):
+        if all(route[i] == route[i + period] for i in range(len(route) - period)):
+            return route[:period]
+    return route
+
+
 def adopt_platoon(sim: Simulation, config: Config) -> tuple[Config, list[str]]:
     """The desired path of adopted vehicles: the leader's route from the last vehicle's
     edge, on the last vehicle's lane. Returns the config with that route and the ids."""
@@ -133,7 +142,7 @@ def adopt_platoon(sim: Simulation, config: Config) -> tuple[Config, list[str]]:
     if last_edge not in leader_route:
         raise LatcosimError(f"platoon vehicle {ids[-1]} is on '{last_edge}', not on the "
                             f"leader's route: the platoon must share one route")
-    route = leader_route[leader_route.index(last_edge):]
+    route = one_lap(leader_route[leader_route.index(last_edge):])
     for vid in ids:
         if sim.route_ahead(vid)[0] not in route:
             raise LatcosimError(f"platoon vehicle {vid} is off the leader's route")
@@ -143,20 +152,25 @@ def adopt_platoon(sim: Simulation, config: Config) -> tuple[Config, list[str]]:
 
 def adopted_state(sim: Simulation, config: Config, path: DesiredPath,
                   ids: list[str]) -> tuple[Platoon, Plan]:
-    """Model state of adopted vehicles from their SUMO poses, ordered along the path."""
+    """Model state of adopted vehicles (leader first: departure or ``platoon.ids`` order)
+    from their SUMO poses; on a circuit the arc lengths are unwrapped to decrease."""
     p = config.vehicle
     xf, yf, angle = sim.front_poses(ids)
-    psi = vehicle.yaw_from_sumo(angle)
+    psi = np.unwrap(vehicle.yaw_from_sumo(angle))
     x, y = vehicle.centre_of_gravity(xf, yf, psi, p)
     l0 = path.locate(x, y)
-    order = np.argsort(-l0)
+    for i in range(1, len(l0)):
+        if path.closed:
+            while l0[i] >= l0[i - 1]:
+                l0[i] -= path.length
+        elif l0[i] >= l0[i - 1]:
+            raise LatcosimError(f"platoon vehicle {ids[i]} is not behind {ids[i - 1]} on the "
+                                "route: list platoon.ids leader first")
     state = np.zeros((len(ids), 5))
-    state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = x, y, np.unwrap(psi)
-    state = state[order]
-    ordered = [ids[k] for k in order]
-    sim.take_over(ordered)
-    return (Platoon(ids=ordered, state=state, l=l0[order], off_road=np.zeros(len(ids), bool)),
-            plan_from(path, l0[order], p.length))
+    state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = x, y, psi
+    sim.take_over(ids)
+    return (Platoon(ids=list(ids), state=state, l=l0, off_road=np.zeros(len(ids), bool)),
+            plan_from(path, l0, p.length))
 
 
 def run(config: Config, progress: bool = True) -> Results:

@@ -1,0 +1,48 @@
+"""Users' own scenarios: a .sumocfg whose demand contains the platoon, bad scenario input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from latcosim import cosim
+from tests.integration.conftest import EXPERIMENTS, paper_config
+
+
+@pytest.fixture(scope="module")
+def adopted():
+    """The test-track scenario's first three "cav" vehicles, adopted from its own demand."""
+    config = paper_config("test_track_scenario", "platoon.vehicles=3")
+    return cosim.run(config, progress=False)
+
+
+def test_platoon_is_picked_by_type_from_the_scenario_demand(adopted):
+    assert adopted.complete, adopted.meta["message"]
+    assert list(adopted.summary["vehicle"]) == ["cav0", "cav1", "cav2"]
+    # The route of the scenario repeats a lap: the desired path is the circuit, and the window
+    # one lap of it from where the leader was taken over.
+    window = adopted.meta["window"]
+    assert window["end"] - window["start"] == pytest.approx(adopted.meta["path"]["length"])
+    assert adopted.meta["path"]["closed"] is True
+
+
+def test_adopted_platoon_is_string_stable_and_tracks_closely(adopted):
+    norms = adopted.summary["l2_e_lat"].to_numpy()
+    assert np.all(np.diff(norms) < 0.0)
+    assert adopted.meta["string_stable"]["e_lat"] is True
+    assert adopted.summary["max_abs_e_lat"].max() < 0.3
+    speeds = adopted.trajectory["speed"]
+    assert speeds.min() > 9.5 and speeds.max() <= 10.0 + 1e-9
+
+
+def test_unknown_vehicle_type_is_one_line_exit_2():
+    result = subprocess.run(
+        [sys.executable, "-m", "latcosim.cli", "run", str(EXPERIMENTS / "test_track_scenario.toml"),
+         "--set", "platoon.vehicle_type=truck", "--quiet"],
+        capture_output=True, text=True, timeout=120, check=False)
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "truck" in lines[0] and "cav" in lines[0]
