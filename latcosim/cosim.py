@@ -239,7 +239,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
                 e_lat_rate=rates.e_lat, e_heading_rate=rates.e_heading, l_rate=rates.l,
                 curvature=track.curvature)
             command = controller.steer(observation)
-            steer = np.clip(command.steer, -p.max_steer, p.max_steer)
+            steer = np.minimum(np.maximum(command.steer, -p.max_steer), p.max_steer)
             platoon.off_road |= np.abs(track.e_lat) > off_limit
             recorder.record(t, {
                 "x": observation.x, "y": observation.y, "heading": observation.psi,
@@ -248,7 +248,8 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
                 **command.columns})
             platoon.l = track.l
             ramp = np.zeros_like(steer) if previous is None else (steer - previous) / dt
-            ramp = (np.clip(steer + ramp * dt, -p.max_steer, p.max_steer) - steer) / dt
+            end = np.minimum(np.maximum(steer + ramp * dt, -p.max_steer), p.max_steer)
+            ramp = (end - steer) / dt
             previous = steer
             state = vehicle.step(state, steer, vx, dt, p, ramp)
             platoon.state = state

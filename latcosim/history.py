@@ -3,7 +3,8 @@
 Both information channels keep a short history of what a predecessor did: onboard sensing
 keeps its travelled path (:mod:`latcosim.sensing`), V2V keeps its messages
 (:mod:`latcosim.v2v`). Samples are counted from 0 per row; sample ``k`` of a row lives in
-column ``k % capacity``.
+column ``k % capacity``. All channels share one array, so a lookup of every channel at a set
+of samples is one indexing operation.
 """
 
 from __future__ import annotations
@@ -27,22 +28,23 @@ class History:
     def __init__(self, rows: int, channels: tuple[str, ...], capacity: int):
         self.rows = rows
         self.capacity = int(capacity)
-        self.data = {name: np.zeros((rows, self.capacity)) for name in channels}
+        self.channels = {name: k for k, name in enumerate(channels)}
+        self.values = np.zeros((rows, self.capacity, len(channels)))
         self.count = np.zeros(rows, dtype=np.int64)
+        self._rows = np.arange(rows)
 
     def append(self, mask: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Append one sample to the rows selected by ``mask`` (values: arrays over all rows)."""
         rows = np.flatnonzero(mask)
         if len(rows) == 0:
             return
-        col = self.count[rows] % self.capacity
-        for name, array in self.data.items():
-            array[rows, col] = values[name][rows]
+        sample = np.stack([values[name] for name in self.channels], axis=-1)
+        self.values[rows, self.count[rows] % self.capacity] = sample[rows]
         self.count[rows] += 1
 
     def last(self, name: str) -> np.ndarray:
         """Latest sample of channel ``name`` of each row (undefined for empty rows)."""
-        return self.data[name][np.arange(self.rows), (self.count - 1) % self.capacity]
+        return self.values[self._rows, (self.count - 1) % self.capacity, self.channels[name]]
 
     def window(self, start: np.ndarray, width: int) -> np.ndarray:
         """Sample numbers ``start .. start + width - 1`` per row, clipped to the stored ones.
@@ -53,9 +55,12 @@ class History:
         oldest = np.maximum(self.count - self.capacity, 0)
         newest = np.maximum(self.count - 1, 0)
         samples = start[:, None] + np.arange(width)[None, :]
-        return np.clip(samples, oldest[:, None], newest[:, None])
+        return np.minimum(np.maximum(samples, oldest[:, None]), newest[:, None])
 
     def take(self, name: str, samples: np.ndarray) -> np.ndarray:
         """Values of channel ``name`` at sample numbers (rows x k)."""
-        rows = np.arange(self.rows)[:, None]
-        return self.data[name][rows, samples % self.capacity]
+        return self.values[self._rows[:, None], samples % self.capacity, self.channels[name]]
+
+    def take_all(self, samples: np.ndarray) -> np.ndarray:
+        """Every channel at sample numbers (rows x k): array (rows x k x channels)."""
+        return self.values[self._rows[:, None], samples % self.capacity]

@@ -53,17 +53,15 @@ class MessageBuffers:
         ls = h.take("l", samples)
         below = np.sum(ls <= l[:, None], axis=1) - 1
         rows = np.arange(h.rows)
-        i0 = np.clip(below, 0, self._width - 2)
+        i0 = np.minimum(np.maximum(below, 0), self._width - 2)
         k0, k1 = samples[rows, i0], samples[rows, i0 + 1]
-        pair = np.stack((k0, k1), axis=1)
-        l0, l1 = h.take("l", pair).T
+        both = h.take_all(np.stack((k0, k1), axis=1))
+        l0, l1 = both[:, 0, 0], both[:, 1, 0]
         valid = (below >= 0) & (l0 <= l) & (l <= l1) & (l1 > l0)
         f = np.where(valid, (l - l0) / np.where(l1 > l0, l1 - l0, 1.0), 0.0)
         # Follow valid data; when the query ran past the window, slide the window forward.
         beyond = ~valid & (l > ls[:, -1])
         self.pointer = np.where(valid, k0, np.where(beyond, samples[:, -1] - 2, self.pointer))
-        values = {}
-        for name in self.channels:
-            v0, v1 = h.take(name, pair).T
-            values[name] = np.where(valid, v0 + f * (v1 - v0), 0.0)
-        return values, valid
+        mixed = np.where(valid[:, None], both[:, 0, 1:] + f[:, None] * (both[:, 1, 1:]
+                                                                        - both[:, 0, 1:]), 0.0)
+        return {name: mixed[:, k] for k, name in enumerate(self.channels)}, valid
