@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -51,6 +51,8 @@ class Platoon:
     state: np.ndarray
     l: np.ndarray
     off_road: np.ndarray
+    routes: list[tuple[str, ...]] = field(default_factory=list)
+    route_repairs: int = 0
 
 
 def build_path(config: Config) -> DesiredPath:
@@ -85,7 +87,8 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
             f"SUMO could not insert {', '.join(missing)}: increase platoon.spacing or move "
             "platoon.start"
         )
-    return Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool))
+    return Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
+                   routes=sim.routes(ids))
 
 
 def start_simulation(config: Config) -> Simulation:
@@ -169,8 +172,8 @@ def adopted_state(sim: Simulation, config: Config, path: DesiredPath,
     state = np.zeros((len(ids), 5))
     state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = x, y, psi
     sim.take_over(ids)
-    return (Platoon(ids=list(ids), state=state, l=l0, off_road=np.zeros(len(ids), bool)),
-            plan_from(path, l0, p.length))
+    return (Platoon(ids=list(ids), state=state, l=l0, off_road=np.zeros(len(ids), bool),
+                    routes=sim.routes(ids)), plan_from(path, l0, p.length))
 
 
 def run(config: Config, progress: bool = True) -> Results:
@@ -264,6 +267,8 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
                     return steps
                 if bar is not None:
                     bar.update(max(float(_progress(plan_, platoon.l)) - bar.n, 0.0))
+            if steps % ROUTE_CHECK_STEPS == 0:
+                keep_routes(sim, platoon)
             if _finished(plan_, platoon.l):
                 return steps
             if t > max_time:
@@ -273,6 +278,21 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     finally:
         if bar is not None:
             bar.close()
+
+
+ROUTE_CHECK_STEPS = 50
+"""Every this many steps the platoon's SUMO routes are checked (moveToXY with keepRoute 2
+lets SUMO replace a route after a diverging junction or restart a looped one)."""
+
+
+def keep_routes(sim: Simulation, platoon: Platoon) -> None:
+    """Give back any platoon vehicle the rest of its own route if SUMO replaced it."""
+    for vid, now, own in zip(platoon.ids, sim.routes(platoon.ids), platoon.routes):
+        if now == own:
+            continue
+        edge = sim.route_ahead(vid)[0]
+        if edge in own and sim.restore_route(vid, list(own[own.index(edge):])):
+            platoon.route_repairs += 1
 
 
 def _finished(plan_: Plan, l: np.ndarray) -> bool:
@@ -323,6 +343,7 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
                            "SUMO speed = platoon.speed; spacing C.G. to C.G. along the path",
         },
         "off_road": [v for v, off in zip(platoon.ids, platoon.off_road) if off],
+        "route_repairs": platoon.route_repairs,
     }
     if recorder.steps == 0:
         meta.update(window={"start": start, "end": start}, string_stable=None)

@@ -142,9 +142,13 @@ class Simulation:
         for vid in ids:
             self._vehicle.setLaneChangeMode(vid, 0)
 
-    def set_route(self, vehicle_id: str, edges: list[str]) -> None:
-        """Give a vehicle a new route starting at its current edge."""
-        self._vehicle.setRoute(vehicle_id, edges)
+    def restore_route(self, vehicle_id: str, edges: list[str]) -> bool:
+        """Give a vehicle a route starting at its current edge; false if SUMO refuses."""
+        try:
+            self._vehicle.setRoute(vehicle_id, edges)
+        except Exception:  # noqa: BLE001 - libsumo.TraCIException or traci's
+            return False
+        return True
 
     def route_index(self, vehicle_id: str) -> int:
         """Index of the current edge in the vehicle's route (-1 before insertion)."""
