@@ -54,6 +54,10 @@ class RoadConfig:
     sumocfg : str
         Optional SUMO configuration (``.sumocfg``): its network, demand and options run
         untouched around the platoon; ``net`` defaults to its network.
+    smoothing_length : float
+        Length scale [m] over which lane-shape kinks are smoothed: 1 m suits finely drawn
+        networks (the test track), 2-3 m OSM city streets, 3-5 m race tracks and 10 m
+        motorways, whose OSM shape points are far apart and slightly wiggly.
     """
 
     net: str = ""
@@ -64,6 +68,11 @@ class RoadConfig:
     polyline: str = ""
     allow_crossing: bool = False
     sumocfg: str = ""
+    smoothing_length: float = 1.0
+
+    def __post_init__(self):
+        if not self.smoothing_length > 0.0:
+            raise ValueError("road.smoothing_length must be positive [m]")
 
 
 @dataclass(frozen=True)
@@ -151,6 +160,10 @@ class SimulationConfig:
     gui : bool
         Run in sumo-gui through TraCI (needs a display); the platoon is drawn at its true
         pose, off-centre where its errors say so.
+    vehicle_class : str
+        SUMO vehicle class of an inserted platoon (the lanes of the route must allow it).
+    sumo_options : tuple of str
+        Further SUMO command-line options, e.g. ``["--tls.all-off", "true"]``.
     """
 
     step: float = 0.01
@@ -161,6 +174,8 @@ class SimulationConfig:
     stop_off_road: bool = False
     max_time: float = 0.0
     gui: bool = False
+    vehicle_class: str = "passenger"
+    sumo_options: tuple[str, ...] = ()
 
     def __post_init__(self):
         if not 0.0 < self.step <= 1.0:

@@ -52,6 +52,7 @@ class Platoon:
     l: np.ndarray
     off_road: np.ndarray
     routes: list[tuple[str, ...]] = field(default_factory=list)
+    indices: list[int] = field(default_factory=list)
     route_repairs: int = 0
 
 
@@ -59,17 +60,20 @@ def build_path(config: Config) -> DesiredPath:
     """The desired path of ``config.road`` (reads the network)."""
     road = config.road
     net = read_network(road.net)
-    polyline = route_polyline(net, list(road.route), road.lane, list(road.lane_changes))
+    polyline = route_polyline(net, list(road.route), road.lane, list(road.lane_changes),
+                              vehicle_class=config.simulation.vehicle_class)
     if road.polyline:
         x, y, closed = read_polyline(road.polyline, road.allow_crossing)
-        return DesiredPath.from_polyline(x, y, closed)
-    return DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed)
+        return DesiredPath.from_polyline(x, y, closed, smoothing_length=road.smoothing_length)
+    return DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed,
+                                     smoothing_length=road.smoothing_length)
 
 
 def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan) -> Platoon:
     """Add the platoon to SUMO at its planned places and initialise the model state."""
     p, n = config.vehicle, config.platoon.vehicles
-    sim.add_vehicle_type(TYPE_ID, p.length, p.width, config.platoon.speed, config.simulation.sigma)
+    sim.add_vehicle_type(TYPE_ID, p.length, p.width, config.platoon.speed, config.simulation.sigma,
+                         config.simulation.vehicle_class)
     start = path.at(plan_.l0)
     state = np.zeros((n, 5))
     state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = start.x, start.y, start.heading
@@ -95,7 +99,7 @@ def start_simulation(config: Config) -> Simulation:
     """Start SUMO for ``config`` (its .sumocfg if any)."""
     s, road = config.simulation, config.road
     return Simulation(road.net, s.step, s.seed, s.lateral_resolution,
-                      sumocfg=road.sumocfg or None, gui=s.gui)
+                      sumocfg=road.sumocfg or None, gui=s.gui, extra=s.sumo_options)
 
 
 def wait_for_platoon(sim: Simulation, config: Config) -> list[str]:
@@ -280,18 +284,26 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
             bar.close()
 
 
-ROUTE_CHECK_STEPS = 50
-"""Every this many steps the platoon's SUMO routes are checked (moveToXY with keepRoute 2
+ROUTE_CHECK_STEPS = 10
+"""Every this many steps (0.1 s at the default step) the SUMO routes are checked (moveToXY with keepRoute 2
 lets SUMO replace a route after a diverging junction or restart a looped one)."""
 
 
 def keep_routes(sim: Simulation, platoon: Platoon) -> None:
-    """Give back any platoon vehicle the rest of its own route if SUMO replaced it."""
-    for vid, now, own in zip(platoon.ids, sim.routes(platoon.ids), platoon.routes):
-        if now == own:
+    """Give a platoon vehicle back the rest of its own route where SUMO replaced the route
+    or restarted it (a route that repeats a lap: SUMO jumps back to the first occurrence of
+    the current edge); the vehicle then keeps the remaining edges of its route."""
+    if not platoon.indices:
+        platoon.indices = [0] * len(platoon.ids)
+    for k, (vid, now) in enumerate(zip(platoon.ids, sim.routes(platoon.ids))):
+        own, index = platoon.routes[k], sim.route_index(vid)
+        if now == own and index >= platoon.indices[k]:
+            platoon.indices[k] = index
             continue
-        edge = sim.route_ahead(vid)[0]
-        if edge in own and sim.restore_route(vid, list(own[own.index(edge):])):
+        edge = now[index] if 0 <= index < len(now) else ""
+        later = [i for i in range(platoon.indices[k], len(own)) if own[i] == edge]
+        if later and sim.restore_route(vid, list(own[later[0]:])):
+            platoon.routes[k], platoon.indices[k] = own[later[0]:], 0
             platoon.route_repairs += 1
 
 

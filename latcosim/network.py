@@ -185,6 +185,7 @@ def route_polyline(
     lane: int,
     lane_changes: list[LaneChange],
     spacing: float = 1.0,
+    vehicle_class: str | None = None,
 ) -> RoutePolyline:
     """Polyline of the desired path along ``edges``, starting on ``lane``.
 
@@ -215,6 +216,10 @@ def route_polyline(
             raise NetworkError(
                 f"edge '{edge_id}' has no lane {current} (it has {edge.getLaneNumber()} lanes)"
             )
+        if vehicle_class and not edge.getLanes()[current].allows(vehicle_class):
+            raise NetworkError(
+                f"lane {current} of edge '{edge_id}' does not allow {vehicle_class} vehicles: "
+                "choose another road.lane or set simulation.vehicle_class")
         changes = [c for c in lane_changes if c.edge == edge_id]
         for c in changes:
             if not 0 <= c.to_lane < edge.getLaneNumber():

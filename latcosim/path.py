@@ -101,9 +101,13 @@ class DesiredPath:
         self._offsets = np.arange(2 * self._back + 2)
 
     @classmethod
-    def from_polyline(cls, x, y, closed: bool, spacing: float = 0.2, **kwargs) -> DesiredPath:
-        """Smooth a raw polyline (e.g. SUMO lane shapes) into a desired path."""
-        return cls(smooth_curve(x, y, closed=closed, spacing=spacing), closed, **kwargs)
+    def from_polyline(cls, x, y, closed: bool, spacing: float = 0.2,
+                      smoothing_length: float = 1.0, **kwargs) -> DesiredPath:
+        """Smooth a raw polyline (e.g. SUMO lane shapes) into a desired path
+        (``smoothing_length`` [m]: see :func:`latcosim.geometry.smooth_curve`)."""
+        curve = smooth_curve(x, y, closed=closed, spacing=spacing,
+                             smoothing_length=smoothing_length)
+        return cls(curve, closed, **kwargs)
 
     # -- sample lookup ---------------------------------------------------------------------
     def _samples(self, index: np.ndarray):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from latcosim.exceptions import NetworkError
+from latcosim.exceptions import LatcosimError, NetworkError
 
 KEEP_POSE = 2
 """moveToXY keepRoute bit: place the vehicle exactly, lateral offset included."""
@@ -50,7 +50,7 @@ class Simulation:
 
     def __init__(self, net: Path, step: float, seed: int, lateral_resolution: float,
                  sumocfg: Path | None = None, gui: bool = False,
-                 extra: list[str] | None = None):
+                 extra: list[str] | tuple[str, ...] | None = None):
         if gui:
             import sumolib
             import traci
@@ -92,10 +92,12 @@ class Simulation:
         return self._simulation.getTime()
 
     def add_vehicle_type(self, type_id: str, length: float, width: float, max_speed: float,
-                         sigma: float) -> None:
-        """A passenger-car type with the given size [m], speed limit [m/s] and Krauss sigma."""
+                         sigma: float, vehicle_class: str = "passenger") -> None:
+        """A car type with the given size [m], speed limit [m/s], Krauss sigma and SUMO
+        vehicle class (lanes must allow it)."""
         vtype = self._sumo.vehicletype
         vtype.copy("DEFAULT_VEHTYPE", type_id)
+        vtype.setVehicleClass(type_id, vehicle_class)
         vtype.setLength(type_id, length)
         vtype.setWidth(type_id, width)
         vtype.setMaxSpeed(type_id, max_speed)
@@ -182,9 +184,16 @@ class Simulation:
         self._simulation.executeMove()
 
     def speeds(self, ids: list[str]) -> np.ndarray:
-        """Speeds [m/s]."""
+        """Speeds [m/s]; raises :class:`LatcosimError` naming a vehicle SUMO no longer has."""
         get = self._vehicle.getSpeed
-        return np.array([get(i) for i in ids])
+        try:
+            return np.array([get(i) for i in ids])
+        except Exception:  # noqa: BLE001 - libsumo.TraCIException or traci's
+            lost = [i for i in ids if i not in self.present()]
+            raise LatcosimError(
+                f"platoon vehicle {', '.join(lost) or '?'} left the simulation at t = "
+                f"{self.time():.2f} s (SUMO put it on another edge or removed it; its lateral "
+                "error was too large)") from None
 
     def odometers(self, ids: list[str]) -> np.ndarray:
         """Distance driven [m]."""
