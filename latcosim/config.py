@@ -313,12 +313,38 @@ def read_toml(path: Path) -> dict:
         raise ConfigError(f"malformed TOML in {path}: {exc}") from None
 
 
+SUMO_PREFIX = "sumo:"
+"""Paths starting with ``sumo:`` are inside the installed SUMO (``SUMO_HOME``), e.g.
+``sumo:tools/game/racing/spreewaldring.net.xml`` for the networks the eclipse-sumo wheel
+ships."""
+
+
+def sumo_home() -> Path:
+    """SUMO's installation folder: ``SUMO_HOME``, else the eclipse-sumo wheel's."""
+    import os
+
+    if os.environ.get("SUMO_HOME"):
+        return Path(os.environ["SUMO_HOME"])
+    try:
+        import sumo
+    except ImportError:
+        raise ConfigError("a 'sumo:' path needs SUMO_HOME or the eclipse-sumo package") from None
+    return Path(getattr(sumo, "SUMO_HOME", Path(sumo.__file__).parent))
+
+
+def resolve_path(value: str, base: Path) -> str:
+    """A config path made absolute: ``sumo:`` paths in SUMO_HOME, others against ``base``."""
+    if value.startswith(SUMO_PREFIX):
+        return str((sumo_home() / value[len(SUMO_PREFIX):]).resolve())
+    return str((base / value).resolve())
+
+
 def resolve_paths(data: dict, base: Path) -> dict:
     """Make the file paths in raw config ``data`` absolute, relative to ``base``."""
     for section, key in PATH_KEYS:
         value = data.get(section, {}).get(key)
         if isinstance(value, str) and value:
-            data[section][key] = str((base / value).resolve())
+            data[section][key] = resolve_path(value, base)
     road = data.get("road", {})
     if road.get("path_file"):
         extra = read_toml(Path(road["path_file"]))

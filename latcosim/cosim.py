@@ -10,6 +10,9 @@ One step, in this order (it keeps SUMO's longitudinal motion SUMO's):
    follows the paper's continuous-time control law to O(dt^2) instead of lagging dt/2;
 5. the poses go back to SUMO (front bumper, exact lateral offset), and SUMO ends the step.
 
+Poses are matched to lanes of the vehicle's own route on open routes (at a real junction a
+pose lies on internal lanes of other connections too) and freely on circuits.
+
 The vehicles move on the drawn road at SUMO's speed. SUMO counts lane positions in units of
 a lane's ``length``, which can differ from its drawn shape (all lanes of an edge share one
 length, so an inner lane of a curve is drawn shorter; the internal lane of a zero-size
@@ -54,6 +57,17 @@ class Platoon:
     routes: list[tuple[str, ...]] = field(default_factory=list)
     indices: list[int] = field(default_factory=list)
     route_repairs: int = 0
+    off_lane: np.ndarray | None = None
+    _lost_run: np.ndarray | None = None
+
+    def __post_init__(self):
+        self.off_lane = np.zeros(len(self.ids), dtype=int)
+        self._lost_run = np.zeros(len(self.ids), dtype=int)
+
+    def off_lane_run(self, lost: np.ndarray) -> np.ndarray:
+        """Consecutive lane checks each vehicle has been off SUMO's lanes."""
+        self._lost_run = np.where(lost, self._lost_run + 1, 0)
+        return self._lost_run
 
 
 def build_path(config: Config) -> DesiredPath:
@@ -232,6 +246,9 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     steps = 0
     t = sim.time()
     previous = None
+    # Open routes: match poses to the route's own lanes (junctions). Circuits: a route that
+    # repeats its lap would be matched to the lap's first pass, so match freely there.
+    on_route = not plan_.closed
     try:
         while True:
             sim.execute_move()
@@ -261,12 +278,15 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
             state = vehicle.step(state, steer, vx, dt, p, ramp)
             platoon.state = state
             xf, yf = vehicle.front_bumper(state, p)
-            sim.move(ids, xf, yf, vehicle.sumo_angle(state[:, vehicle.PSI]))
+            sim.move(ids, xf, yf, vehicle.sumo_angle(state[:, vehicle.PSI]), on_route)
             sim.step()
             t = sim.time()
             steps += 1
             if steps % 10 == 0:
-                platoon.off_road |= np.array([lane == "" for lane in sim.lanes(ids)])
+                lost = np.array([lane == "" for lane in sim.lanes(ids)])
+                platoon.off_lane += lost
+                # Off SUMO's lanes for a whole second: off the road.
+                platoon.off_road |= platoon.off_lane_run(lost) >= 10
                 if platoon.off_road.any() and config.simulation.stop_off_road:
                     return steps
                 if bar is not None:
@@ -355,7 +375,9 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
                            "SUMO speed = platoon.speed; spacing C.G. to C.G. along the path",
         },
         "off_road": [v for v, off in zip(platoon.ids, platoon.off_road) if off],
+        "off_road_rule": "|e_lat| > simulation.off_road_distance, or off SUMO's lanes for 1 s",
         "route_repairs": platoon.route_repairs,
+        "off_lane_checks": {v: int(n) for v, n in zip(platoon.ids, platoon.off_lane) if n},
     }
     if recorder.steps == 0:
         meta.update(window={"start": start, "end": start}, string_stable=None)

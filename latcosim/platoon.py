@@ -64,7 +64,9 @@ def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float) -> Pl
             f"the route ({path.length:.0f} m) is too short for {n} vehicles at spacing "
             f"{platoon.spacing} m: give a longer route or fewer vehicles"
         )
-    return Plan(l0=l0, window=(float(l0[0]), float(end)), finish=finish, closed=False)
+    # The window opens 1 m after the leader's start, so every vehicle has recorded data at
+    # its first point (the first sample is the projection of the initial pose).
+    return Plan(l0=l0, window=(float(l0[0]) + 1.0, float(end)), finish=finish, closed=False)
 
 
 def vehicle_route(route: tuple[str, ...], start_edge: str, closed: bool, laps: int) -> list[str]:
@@ -101,4 +103,4 @@ def plan_from(path: DesiredPath, l0: np.ndarray, vehicle_length: float) -> Plan:
         raise LatcosimError(
             f"the platoon's route ahead ({path.length - l0[0]:.0f} m) is too short for a "
             "measurement window: the platoon spans it already")
-    return Plan(l0=l0, window=(float(l0[0]), float(end)), finish=finish, closed=False)
+    return Plan(l0=l0, window=(float(l0[0]) + 1.0, float(end)), finish=finish, closed=False)

@@ -79,7 +79,7 @@ class Results:
         off_road = self.meta.get("off_road")
         if off_road:
             lines.append(f"off-road (|e_lat| > simulation.off_road_distance, or off SUMO's "
-                         f"lanes): {', '.join(off_road)}")
+                         f"lanes for 1 s): {', '.join(off_road)}")
         if not self.complete:
             lines.append(f"INCOMPLETE: {self.meta.get('message', '')}")
         return "\n".join(lines)

@@ -17,6 +17,11 @@ from latcosim.exceptions import LatcosimError, NetworkError
 KEEP_POSE = 2
 """moveToXY keepRoute bit: place the vehicle exactly, lateral offset included."""
 
+ON_ROUTE = 1
+"""moveToXY keepRoute bit: match the pose to lanes of the vehicle's route only. Needed at
+real junctions, where a pose inside the junction lies on internal lanes of other
+connections too; SUMO then scans the rest of the route, so its cost grows with it."""
+
 
 @dataclass(frozen=True)
 class RoadPosition:
@@ -217,9 +222,10 @@ class Simulation:
         return xy[:, 0], xy[:, 1], angle
 
     def move(self, ids: list[str], x_front: np.ndarray, y_front: np.ndarray,
-             angle_deg: np.ndarray) -> None:
-        """Place each vehicle's front bumper at ``(x, y)`` with SUMO ``angle`` (exact pose)."""
+             angle_deg: np.ndarray, on_route: bool = False) -> None:
+        """Place each vehicle's front bumper at ``(x, y)`` with SUMO ``angle`` (exact pose);
+        ``on_route`` restricts the lane matching to the vehicle's route (:data:`ON_ROUTE`)."""
         move = self._vehicle.moveToXY
+        mode = KEEP_POSE | (ON_ROUTE if on_route else 0)
         for i, vid in enumerate(ids):
-            move(vid, "", -1, float(x_front[i]), float(y_front[i]), float(angle_deg[i]),
-                 KEEP_POSE)
+            move(vid, "", -1, float(x_front[i]), float(y_front[i]), float(angle_deg[i]), mode)
