@@ -43,6 +43,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="results folder (overrides output.directory)")
     run.add_argument("--set", dest="overrides", action="append", default=[],
                      metavar="KEY=VALUE", help="override a config key, e.g. platoon.vehicles=12")
+    run.add_argument("--gui", action="store_true",
+                     help="watch in sumo-gui (TraCI; needs a display)")
+    run.add_argument("--sumocfg", type=Path,
+                     help="a SUMO scenario (.sumocfg) to run around the platoon (quick run)")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no table")
     plot = commands.add_parser("plot", help="write the figures of a results folder")
     plot.add_argument("results", type=Path, help="results folder of a run")
@@ -75,12 +79,17 @@ def _parser() -> argparse.ArgumentParser:
 
 def _quick_config(args) -> dict:
     """Raw config of a run given by options instead of a file."""
-    missing = [f"--{name}" for name in ("net", "route", "strategy", "vehicles", "speed")
-               if getattr(args, name) is None]
+    needed = ("route", "strategy", "vehicles", "speed") + (() if args.sumocfg else ("net",))
+    missing = [f"--{name}" for name in needed if getattr(args, name) is None]
     if missing:
         raise LatcosimError(f"give a config file, or all of {', '.join(missing)}")
+    road = {"route": args.route.split(), "lane": args.lane}
+    if args.net is not None:
+        road["net"] = str(args.net)
+    if args.sumocfg is not None:
+        road["sumocfg"] = str(args.sumocfg)
     data = {
-        "road": {"net": str(args.net), "route": args.route.split(), "lane": args.lane},
+        "road": road,
         "platoon": {"vehicles": args.vehicles, "speed": args.speed},
         "controller": {"strategy": args.strategy},
         "output": {"directory": "results/run"},
@@ -95,6 +104,8 @@ def _run(args) -> int:
     from latcosim import cosim
 
     overrides = list(args.overrides)
+    if args.gui:
+        overrides.append("simulation.gui=true")
     if args.out is not None:
         overrides.append(f"output.directory={str(args.out.resolve())!r}")
     if args.config is not None:

@@ -10,8 +10,10 @@ One step, in this order (it keeps SUMO's longitudinal motion SUMO's):
    follows the paper's continuous-time control law to O(dt^2) instead of lagging dt/2;
 5. the poses go back to SUMO (front bumper, exact lateral offset), and SUMO ends the step.
 
-Poses are matched to lanes of the vehicle's own route on open routes (at a real junction a
-pose lies on internal lanes of other connections too) and freely on circuits.
+Poses are matched to lanes of the vehicle's own route (at a real junction a pose lies on
+internal lanes of other connections too); each vehicle carries a short moving horizon of its
+planned route in SUMO, so that matching stays cheap and never jumps to another pass of a
+lap.
 
 The vehicles move on the drawn road at SUMO's speed. SUMO counts lane positions in units of
 a lane's ``length``, which can differ from its drawn shape (all lanes of an edge share one
@@ -94,10 +96,13 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
     xf, yf = vehicle.front_bumper(state, p)
     laps = laps_needed(plan_, path.length) if plan_.closed else 0
     ids = [f"v{i + 1}" for i in range(n)]
+    routes = []
     for i, vid in enumerate(ids):
         place = sim.road_position(xf[i], yf[i])
         edges = vehicle_route(config.road.route, place.edge, plan_.closed, laps)
-        sim.add_vehicle(vid, edges, TYPE_ID, place.lane, place.pos, config.platoon.speed)
+        routes.append(tuple(edges))
+        sim.add_vehicle(vid, edges[:ROUTE_HORIZON], TYPE_ID, place.lane, place.pos,
+                        config.platoon.speed)
     sim.step()
     missing = [v for v in ids if v not in sim.present()]
     if missing:
@@ -106,7 +111,7 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
             "platoon.start"
         )
     return Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
-                   routes=sim.routes(ids))
+                   routes=routes)
 
 
 def start_simulation(config: Config) -> Simulation:
@@ -190,8 +195,11 @@ def adopted_state(sim: Simulation, config: Config, path: DesiredPath,
     state = np.zeros((len(ids), 5))
     state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = x, y, psi
     sim.take_over(ids)
+    routes = [tuple(sim.route_ahead(v)) for v in ids]
+    for vid, own in zip(ids, routes):
+        sim.restore_route(vid, list(own[:ROUTE_HORIZON]))
     return (Platoon(ids=list(ids), state=state, l=l0, off_road=np.zeros(len(ids), bool),
-                    routes=sim.routes(ids)), plan_from(path, l0, p.length))
+                    routes=routes), plan_from(path, l0, p.length))
 
 
 def run(config: Config, progress: bool = True) -> Results:
@@ -246,9 +254,9 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     steps = 0
     t = sim.time()
     previous = None
-    # Open routes: match poses to the route's own lanes (junctions). Circuits: a route that
-    # repeats its lap would be matched to the lap's first pass, so match freely there.
-    on_route = not plan_.closed
+    # Match poses to the lanes of the vehicle's own (short) route: at real junctions a pose
+    # lies on internal lanes of other connections too.
+    on_route = True
     try:
         while True:
             sim.execute_move()
@@ -305,26 +313,36 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
 
 
 ROUTE_CHECK_STEPS = 10
-"""Every this many steps (0.1 s at the default step) the SUMO routes are checked (moveToXY with keepRoute 2
-lets SUMO replace a route after a diverging junction or restart a looped one)."""
+"""Every this many steps (0.1 s at the default step) the SUMO routes are checked."""
+
+ROUTE_HORIZON = 4
+"""Edges of its planned route a platoon vehicle carries in SUMO at a time. moveToXY matches
+poses to the vehicle's route (keepRoute bit 0), and its cost grows with the route's length:
+a short moving horizon keeps the cost flat, and a route that repeats a lap never holds an
+edge twice, so SUMO cannot jump back to an earlier pass."""
 
 
 def keep_routes(sim: Simulation, platoon: Platoon) -> None:
-    """Give a platoon vehicle back the rest of its own route where SUMO replaced the route
-    or restarted it (a route that repeats a lap: SUMO jumps back to the first occurrence of
-    the current edge); the vehicle then keeps the remaining edges of its route."""
+    """Move each vehicle's SUMO route along its planned route (``ROUTE_HORIZON`` edges from
+    the current one), and give the planned route back where SUMO replaced it."""
     if not platoon.indices:
         platoon.indices = [0] * len(platoon.ids)
     for k, (vid, now) in enumerate(zip(platoon.ids, sim.routes(platoon.ids))):
-        own, index = platoon.routes[k], sim.route_index(vid)
-        if now == own and index >= platoon.indices[k]:
-            platoon.indices[k] = index
+        own, base = platoon.routes[k], platoon.indices[k]
+        ahead = now[max(sim.route_index(vid), 0):]
+        if not ahead:
             continue
-        edge = now[index] if 0 <= index < len(now) else ""
-        later = [i for i in range(platoon.indices[k], len(own)) if own[i] == edge]
-        if later and sim.restore_route(vid, list(own[later[0]:])):
-            platoon.routes[k], platoon.indices[k] = own[later[0]:], 0
+        later = [i for i in range(base, len(own)) if own[i] == ahead[0]]
+        if not later:
+            continue
+        position = later[0]
+        planned = own[position:position + ROUTE_HORIZON]
+        if ahead == planned[:len(ahead)] and position == base:
+            continue
+        if ahead != planned[:len(ahead)]:
             platoon.route_repairs += 1
+        if sim.restore_route(vid, list(planned)):
+            platoon.indices[k] = position
 
 
 def _finished(plan_: Plan, l: np.ndarray) -> bool:
