@@ -66,6 +66,8 @@ def _bad_inputs(tmp):
     garbage.write_text("<net><edge id='a'")
     bad_toml = tmp / "bad.toml"
     bad_toml.write_text("[road\nnet = 1")
+    short = tmp / "short.csv"
+    short.write_text("x,y\n0,0\n4,0\n")
     unknown_key = tmp / "unknown.toml"
     unknown_key.write_text(f'[road]\nnet = "{NET}"\nroute = ["hairpin"]\n[platoon]\nvehicels = 3\n')
     return {
@@ -87,6 +89,8 @@ def _bad_inputs(tmp):
         "missing options": (("run", "--net", NET), "--route"),
         "plot of a missing folder": (("plot", tmp / "no_results"), "not found"),
         "unknown option": (quick("--vehicle-count", "3"), "--vehicle-count"),
+        "lane index": (quick("--lane", "5"), "no lane 5"),
+        "short polyline": (quick("--set", f"road.polyline={short}"), "too short"),
     }
 
 
@@ -94,7 +98,7 @@ def _bad_inputs(tmp):
     "missing config", "malformed config", "unknown config key", "missing network",
     "malformed network", "unknown edge", "disconnected route", "zero vehicles",
     "negative speed", "unknown strategy", "missing options", "plot of a missing folder",
-    "unknown option"])
+    "unknown option", "lane index", "short polyline"])
 def test_bad_input_is_one_line_and_exit_status_2(case, tmp_path):
     args, needle = _bad_inputs(tmp_path)[case]
     result = latcosim(*args)

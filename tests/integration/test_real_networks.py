@@ -59,6 +59,7 @@ def test_platoon_stops_at_red_without_drift_and_recovers(urban):
         moving = np.diff(np.flatnonzero(standing)) == 1
         still = np.flatnonzero(standing)[1:][moving]
         assert np.max(np.abs(np.diff(x)[still - 1])) < 1e-9
+        assert np.max(np.abs(np.diff(y)[still - 1])) < 1e-9
         assert np.max(np.abs(np.diff(heading)[still - 1])) < 1e-12
         # Errors stay bounded through the turns, and recover after the tour's last turn.
         assert rows["e_lat"].abs().max() < 0.3
