@@ -119,6 +119,10 @@ def _run(args) -> int:
     if not args.quiet:
         print(results.report())
     print(f"results: {out}")
+    if config.output.figures and len(results.summary):
+        from latcosim.plots import plot_results
+
+        print(f"figures: {plot_results(out)[0].parent}")
     if not results.complete:
         interrupted = results.meta.get("message", "").startswith("interrupted")
         print(f"latcosim: run incomplete: {results.meta.get('message')}", file=sys.stderr)

@@ -196,10 +196,13 @@ class OutputConfig:
         Results folder.
     grid_spacing : float
         Spacing of the common arc-length grid of ``errors.csv`` [m].
+    figures : bool
+        Also write the figures (``latcosim plot``) into ``directory/figures``.
     """
 
     directory: str = "results/run"
     grid_spacing: float = 0.1
+    figures: bool = False
 
     def __post_init__(self):
         if not self.grid_spacing > 0.0:
