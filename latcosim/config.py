@@ -1,6 +1,6 @@
 """Typed, frozen run configuration, loaded from TOML; unknown keys and bad values raise.
 
-A config file has the sections ``[road]``, ``[platoon]``, ``[vehicle]``, ``[controller]``,
+A config file has the sections ``[road]`` (alias ``[scenario]``), ``[platoon]``, ``[vehicle]``, ``[controller]``,
 ``[simulation]`` and ``[output]``; every key has a default except ``road.net``. Relative paths
 resolve against the directory of the config file. ``--set section.key=value`` overrides take
 TOML values (``--set controller.k_lp=[-0.05]``).
@@ -365,6 +365,10 @@ def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool =
     ``require_road=False`` accepts a config without a network (for the theory commands).
     """
     data = apply_overrides(data, list(overrides))
+    if "scenario" in data:
+        if "road" in data:
+            raise ConfigError("give [road] or its alias [scenario], not both")
+        data["road"] = data.pop("scenario")
     data.setdefault("output", {}).setdefault("directory", OutputConfig.directory)
     data = resolve_paths(data, Path(base))
     road = data.get("road", {})
