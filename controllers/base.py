@@ -13,6 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from controllers.gains import ControllerGains, feedforward_gain
+from latcosim.channel import Information
 from latcosim.vehicle import BicycleParameters
 
 
@@ -25,6 +26,7 @@ class Observation:
     that know the desired path may read these): ``l`` arc length [m], ``e_lat`` [m],
     ``e_heading`` [rad], their time derivatives ``e_lat_rate`` [m/s] and
     ``e_heading_rate`` [rad/s], ``l_rate`` [m/s], and the path ``curvature`` [1/m] at ``l``.
+    ``visible[i]``: vehicle ``i``'s onboard sensor sees its predecessor (None: all do).
     """
 
     t: float
@@ -41,6 +43,7 @@ class Observation:
     e_heading_rate: np.ndarray
     l_rate: np.ndarray
     curvature: np.ndarray
+    visible: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -60,8 +63,10 @@ class LateralController(Protocol):
         ...
 
 
-Factory = Callable[[ControllerGains, BicycleParameters, int, float], LateralController]
-"""Builds a controller from gains, vehicle parameters, platoon size and spacing [m]."""
+Factory = Callable[[ControllerGains, BicycleParameters, int, float, Information],
+                   LateralController]
+"""Builds a controller from gains, vehicle parameters, platoon size, spacing [m] and the
+information channels."""
 
 
 def feedback(gains: ControllerGains, e_lat, e_heading, e_lat_rate, e_heading_rate):

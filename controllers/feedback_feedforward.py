@@ -4,6 +4,10 @@ The leader tracks the desired path: ``u_1 = -K_P e_1 - K_D e_1_dot + k_ff kappa_
 Each follower records the path its predecessor actually travelled (sensed poses) and tracks
 that reference path: ``u_i = -K_P e_i^ref - K_D e_i^ref_dot + k_ff d theta_ref / ds``, where
 ``theta_ref`` is the predecessor's recorded yaw. Followers never read the desired path.
+The sensed poses carry the sensor's noise (:mod:`latcosim.channel`); while the predecessor is
+not visible (out of range, or hidden behind another vehicle) nothing is recorded and the
+follower keeps tracking the path recorded so far, extended straight past its end
+(``sensing_valid = False``).
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ import numpy as np
 
 from controllers.base import Command, Observation, feedback, feedforward
 from controllers.gains import ControllerGains
+from latcosim.channel import Information, Sensor
 from latcosim.sensing import RecordedPaths
 from latcosim.tracking import error_rates
 from latcosim.vehicle import BicycleParameters
@@ -21,7 +26,9 @@ class FeedbackFeedforward:
     """FF control law for a platoon of ``vehicles`` spaced about ``spacing`` [m] apart."""
 
     def __init__(self, gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
-                 spacing: float):
+                 spacing: float, information: Information | None = None):
+        information = information or Information()
+        self.sensor = Sensor(information.sensing, max(vehicles - 1, 0), information.seed)
         self.gains = gains
         self.parameters = parameters
         self.paths = RecordedPaths(max(vehicles - 1, 0), history_length=4.0 * spacing + 200.0)
@@ -42,7 +49,9 @@ class FeedbackFeedforward:
                 gap = np.hypot(x - obs.x[1:], y - obs.y[1:])
                 self.paths.seed_straight(x, y, psi, float(np.max(gap)) + 20.0, gap)
                 self._seeded = True
-            self.paths.record(x, y, psi)
+            visible = np.ones(n - 1, bool) if obs.visible is None else obs.visible[1:]
+            self.paths.record(*self.sensor.sense(x, y, psi), visible)
+            columns["sensing_valid"] = np.concatenate(([True], visible))
             ref = self.paths.project(obs.x[1:], obs.y[1:], obs.psi[1:])
             rates = error_rates(ref.e_lat, ref.e_heading, ref.curvature, obs.vx[1:], obs.vy[1:],
                                 obs.r[1:])

@@ -5,7 +5,8 @@ learned term ``u_l,1 = k_ff kappa_des`` for the leader and, for followers,
 ``u_l,i(l) = u_l,i-1(l) + K_LP y_i-1(l) + K_LD y_i-1'(l)``, evaluated at the follower's own
 arc length ``l`` from the messages its predecessor sent. ``y = e_lat`` or ``y = e`` and
 ``y' = dy/dl`` is the arc-length derivative. Where no message covers ``l`` yet, the follower
-falls back to ``u_l = k_ff kappa_des`` and logs ``v2v_valid = False``.
+falls back to ``u_l = k_ff kappa_des`` and logs ``v2v_valid = False``. Messages go through
+the V2V channel (delay, loss, rate: :mod:`latcosim.channel`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 
 from controllers.base import Command, Observation, feedback, feedforward
 from controllers.gains import ControllerGains
+from latcosim.channel import Channel, Information
 from latcosim.tracking import ErrorRates
 from latcosim.v2v import MessageBuffers
 from latcosim.vehicle import BicycleParameters
@@ -23,7 +25,10 @@ class LearnFromPredecessor:
     """LFP control law for a platoon of ``vehicles`` spaced about ``spacing`` [m] apart."""
 
     def __init__(self, gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
-                 spacing: float):
+                 spacing: float, information: Information | None = None):
+        information = information or Information()
+        self.channel = (None if information.v2v.ideal else
+                        Channel(information.v2v, max(vehicles - 1, 0), information.seed))
         self.gains = gains
         self.parameters = parameters
         self.width = len(gains.k_lp)
@@ -40,6 +45,8 @@ class LearnFromPredecessor:
         u_l = feedforward(g, self.parameters, obs.vx) * obs.curvature
         valid = np.ones(n, dtype=bool)
         if n > 1:
+            if self.channel is not None:
+                self.channel.deliver(obs.t, self.messages)
             msg, ok = self.messages.receive(obs.l[1:])
             learned = msg["u_l"].copy()
             for j in range(self.width):
@@ -50,6 +57,9 @@ class LearnFromPredecessor:
             for j in range(self.width):
                 outgoing[f"y{j}"] = y[j][:-1]
                 outgoing[f"dy{j}"] = dy[j][:-1]
-            self.messages.send(obs.l[:-1], outgoing)
+            if self.channel is None:
+                self.messages.send(obs.l[:-1], outgoing)
+            else:
+                self.channel.transmit(obs.t, obs.l[:-1], outgoing)
         steer = feedback(g, obs.e_lat, obs.e_heading, obs.e_lat_rate, obs.e_heading_rate) + u_l
         return Command(steer=steer, columns={"u_l": u_l, "v2v_valid": valid})

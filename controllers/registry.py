@@ -6,6 +6,7 @@ from controllers.base import Factory, LateralController
 from controllers.feedback_feedforward import FeedbackFeedforward
 from controllers.gains import ControllerGains
 from controllers.learn_from_predecessor import LearnFromPredecessor
+from latcosim.channel import Information
 from latcosim.vehicle import BicycleParameters
 
 STRATEGIES: dict[str, Factory] = {
@@ -15,7 +16,7 @@ STRATEGIES: dict[str, Factory] = {
 
 
 def make_controller(gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
-                    spacing: float) -> LateralController:
+                    spacing: float, information: Information | None = None) -> LateralController:
     """Instantiate the control law named by ``gains.strategy``."""
     try:
         factory = STRATEGIES[gains.strategy]
@@ -23,4 +24,4 @@ def make_controller(gains: ControllerGains, parameters: BicycleParameters, vehic
         raise ValueError(
             f"unknown strategy '{gains.strategy}' (choose one of {', '.join(STRATEGIES)})"
         ) from None
-    return factory(gains, parameters, vehicles, spacing)
+    return factory(gains, parameters, vehicles, spacing, information or Information())

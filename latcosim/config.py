@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controllers.gains import ControllerGains
+from latcosim.channel import ChannelConfig, SensingConfig
 from latcosim.exceptions import ConfigError
 from latcosim.network import LaneChange
 from latcosim.vehicle import BicycleParameters
@@ -75,6 +76,10 @@ class RoadConfig:
             raise ValueError("road.smoothing_length must be positive [m]")
 
 
+CAR_FOLLOWING = ("Krauss", "IDM", "ACC", "CACC")
+"""SUMO car-following models an inserted platoon can use."""
+
+
 @dataclass(frozen=True)
 class PlatoonConfig:
     """The platoon and its initial conditions.
@@ -105,6 +110,10 @@ class PlatoonConfig:
         Vehicle ids, leader first, for ``source = "ids"``.
     depart : float
         Insertion time [s] for ``source = "insert"``; the scenario runs until then.
+    car_following : str
+        SUMO car-following model of an inserted platoon: Krauss, IDM, ACC or CACC.
+    time_gap : float
+        Its desired time gap ``tau`` [s].
     """
 
     vehicles: int = 6
@@ -115,6 +124,8 @@ class PlatoonConfig:
     vehicle_type: str = ""
     ids: tuple[str, ...] = ()
     depart: float = 0.0
+    car_following: str = "Krauss"
+    time_gap: float = 1.0
 
     def __post_init__(self):
         if self.vehicles < 1:
@@ -134,6 +145,11 @@ class PlatoonConfig:
                              f"platoon.vehicles = {self.vehicles}: make them agree")
         if self.depart < 0.0:
             raise ValueError("platoon.depart must not be negative [s]")
+        if self.car_following not in CAR_FOLLOWING:
+            raise ValueError(f"unknown platoon.car_following '{self.car_following}' "
+                             f"(choose one of {', '.join(CAR_FOLLOWING)})")
+        if not self.time_gap > 0.0:
+            raise ValueError("platoon.time_gap must be positive [s]")
 
 
 @dataclass(frozen=True)
@@ -210,6 +226,35 @@ class OutputConfig:
 
 
 @dataclass(frozen=True)
+class CutIn:
+    """A scripted cut-in ([[cut_ins]]).
+
+    Attributes
+    ----------
+    time : float
+        When the manoeuvre starts [s].
+    behind : int
+        The gap behind platoon member ``behind`` (1 = leader) is cut into.
+    vehicle : str
+        An existing scenario vehicle that cuts in; empty: latcosim adds a car on the
+        neighbouring lane beside the gap's middle, at the follower's speed.
+    duration : float
+        Duration of its lane change [s].
+    """
+
+    time: float = 0.0
+    behind: int = 1
+    vehicle: str = ""
+    duration: float = 3.0
+
+    def __post_init__(self):
+        if self.time < 0.0 or self.duration <= 0.0:
+            raise ValueError("cut_ins: time must not be negative and duration must be positive")
+        if self.behind < 1:
+            raise ValueError("cut_ins.behind counts platoon members from 1 (the leader)")
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole run."""
 
@@ -219,6 +264,9 @@ class Config:
     controller: ControllerGains = field(default_factory=ControllerGains)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    v2v: ChannelConfig = field(default_factory=ChannelConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    cut_ins: tuple[CutIn, ...] = ()
 
 
 PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"),

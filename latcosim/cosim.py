@@ -27,13 +27,17 @@ from __future__ import annotations
 import platform
 import time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
 from controllers.base import Observation
 from controllers.registry import make_controller
 from latcosim import __version__, vehicle
+from latcosim.channel import Information
 from latcosim.config import Config, to_dict
+from latcosim.events import counts as event_counts
+from latcosim.events import events_table
 from latcosim.exceptions import LatcosimError
 from latcosim.metrics import on_arc_length_grid, string_stable, summarise
 from latcosim.network import read_network, route_polyline
@@ -41,7 +45,8 @@ from latcosim.path import DesiredPath, read_polyline, wrap_angle
 from latcosim.platoon import Plan, laps_needed, plan, plan_from, vehicle_route
 from latcosim.recorder import Recorder
 from latcosim.results import Results
-from latcosim.sumo import Simulation
+from latcosim.sumo import Simulation, VehicleLost
+from latcosim.surroundings import Surroundings
 from latcosim.tracking import error_rates
 
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
@@ -57,6 +62,7 @@ class Platoon:
     l: np.ndarray
     off_road: np.ndarray
     routes: list[tuple[str, ...]] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
     indices: list[int] = field(default_factory=list)
     route_repairs: int = 0
     off_lane: np.ndarray | None = None
@@ -80,16 +86,21 @@ def build_path(config: Config) -> DesiredPath:
                               vehicle_class=config.simulation.vehicle_class)
     if road.polyline:
         x, y, closed = read_polyline(road.polyline, road.allow_crossing)
-        return DesiredPath.from_polyline(x, y, closed, smoothing_length=road.smoothing_length)
-    return DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed,
-                                     smoothing_length=road.smoothing_length)
+        path = DesiredPath.from_polyline(x, y, closed, smoothing_length=road.smoothing_length)
+    else:
+        path = DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed,
+                                         smoothing_length=road.smoothing_length)
+    path.lane_width = float(np.median([lane.getWidth() for e in road.route
+                                       for lane in net.getEdge(e).getLanes()]))
+    return path
 
 
 def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan) -> Platoon:
     """Add the platoon to SUMO at its planned places and initialise the model state."""
     p, n = config.vehicle, config.platoon.vehicles
-    sim.add_vehicle_type(TYPE_ID, p.length, p.width, config.platoon.speed, config.simulation.sigma,
-                         config.simulation.vehicle_class)
+    if TYPE_ID not in sim.vehicle_types():
+        sim.add_vehicle_type(TYPE_ID, p.length, p.width, config.platoon.speed,
+                             config.simulation.sigma, config.simulation.vehicle_class)
     start = path.at(plan_.l0)
     state = np.zeros((n, 5))
     state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = start.x, start.y, start.heading
@@ -115,10 +126,44 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
 
 
 def start_simulation(config: Config) -> Simulation:
-    """Start SUMO for ``config`` (its .sumocfg if any)."""
+    """Start SUMO for ``config`` (its .sumocfg if any); an inserted platoon with a car-following
+    model other than Krauss gets its vehicle type from an additional file."""
     s, road = config.simulation, config.road
+    extra = list(s.sumo_options)
+    if config.platoon.source == "insert" and config.platoon.car_following != "Krauss":
+        files = additional_files(road.sumocfg) + [platoon_type_file(config)]
+        extra += ["--additional-files", ",".join(files)]
     return Simulation(road.net, s.step, s.seed, s.lateral_resolution,
-                      sumocfg=road.sumocfg or None, gui=s.gui, extra=s.sumo_options)
+                      sumocfg=road.sumocfg or None, gui=s.gui, extra=extra)
+
+
+def platoon_type_file(config: Config) -> str:
+    """A SUMO additional file defining the platoon's vehicle type (its car-following model,
+    time gap, size, speed and class); returns its path (in a temporary folder)."""
+    import tempfile
+
+    p, pc = config.vehicle, config.platoon
+    folder = Path(tempfile.mkdtemp(prefix="latcosim_"))
+    file = folder / "platoon_type.add.xml"
+    file.write_text(
+        f'<additional>\n    <vType id="{TYPE_ID}" carFollowModel="{pc.car_following}" '
+        f'tau="{pc.time_gap}" length="{p.length}" width="{p.width}" maxSpeed="{pc.speed}" '
+        f'sigma="{config.simulation.sigma}" vClass="{config.simulation.vehicle_class}"/>\n'
+        '</additional>\n')
+    return str(file)
+
+
+def additional_files(sumocfg: str) -> list[str]:
+    """The additional files a .sumocfg names (absolute), so that ours can be added to them."""
+    if not sumocfg:
+        return []
+    from xml.etree import ElementTree
+
+    node = ElementTree.parse(sumocfg).getroot().find(".//additional-files")
+    if node is None or not node.get("value"):
+        return []
+    base = Path(sumocfg).parent
+    return [str((base / f.strip()).resolve()) for f in node.get("value").split(",") if f.strip()]
 
 
 def wait_for_platoon(sim: Simulation, config: Config) -> list[str]:
@@ -228,6 +273,10 @@ def run(config: Config, progress: bool = True) -> Results:
             complete = True
         except KeyboardInterrupt:
             message = f"interrupted at t = {sim.time():.2f} s"
+        except VehicleLost as exc:
+            message = str(exc)
+            platoon.events.append({"t": sim.time(), "l": float("nan"), "vehicle": exc.vehicle,
+                                   "kind": "member_left", "detail": message})
         except LatcosimError as exc:
             message = str(exc)
         if complete and platoon.off_road.any() and config.simulation.stop_off_road:
@@ -246,7 +295,10 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     """Step until the plan's end; returns the number of steps."""
     p, dt = config.vehicle, config.simulation.step
     controller = make_controller(config.controller, p, config.platoon.vehicles,
-                                 config.platoon.spacing)
+                                 config.platoon.spacing,
+                                 Information(config.v2v, config.sensing, config.simulation.seed))
+    surroundings = Surroundings(config, platoon.ids)
+    surroundings.events = platoon.events
     max_time = config.simulation.max_time or (
         (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
     bar = _progress_bar(progress, plan_)
@@ -269,7 +321,8 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
                 t=t, x=state[:, vehicle.X], y=state[:, vehicle.Y], psi=state[:, vehicle.PSI],
                 vx=vx, vy=vy, r=r, l=track.l, e_lat=track.e_lat, e_heading=e_heading,
                 e_lat_rate=rates.e_lat, e_heading_rate=rates.e_heading, l_rate=rates.l,
-                curvature=track.curvature)
+                curvature=track.curvature,
+                visible=surroundings.visible(sim, state[:, vehicle.X], state[:, vehicle.Y]))
             command = controller.steer(observation)
             steer = np.minimum(np.maximum(command.steer, -p.max_steer), p.max_steer)
             platoon.off_road |= np.abs(track.e_lat) > off_limit
@@ -290,6 +343,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
             sim.step()
             t = sim.time()
             steps += 1
+            surroundings.step(sim, t, platoon.l)
             if steps % 10 == 0:
                 lost = np.array([lane == "" for lane in sim.lanes(ids)])
                 platoon.off_lane += lost
@@ -373,6 +427,8 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
     import scipy
 
     trajectory = recorder.to_frame(TRAJECTORY_COLUMNS)
+    events = events_table(platoon.events, trajectory, getattr(path, "lane_width", 3.2),
+                          config.vehicle.width)
     start, end = plan_.window
     meta: dict = {
         "config": to_dict(config),
@@ -395,12 +451,13 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
         "off_road": [v for v, off in zip(platoon.ids, platoon.off_road) if off],
         "off_road_rule": "|e_lat| > simulation.off_road_distance, or off SUMO's lanes for 1 s",
         "route_repairs": platoon.route_repairs,
+        "events": event_counts(events),
         "off_lane_checks": {v: int(n) for v, n in zip(platoon.ids, platoon.off_lane) if n},
     }
     if recorder.steps == 0:
         meta.update(window={"start": start, "end": start}, string_stable=None)
         empty = trajectory.iloc[0:0]
-        return Results(path.to_frame(), trajectory, empty, empty, meta)
+        return Results(path.to_frame(), trajectory, empty, empty, meta, events)
     reached = trajectory.groupby("index")["l"].max().min()
     end = float(min(end, reached))
     spacing = config.output.grid_spacing
@@ -409,4 +466,4 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
     summary = summarise(errors) if end > start else errors
     meta["window"] = {"start": start, "end": end, "full_lap": bool(plan_.closed and complete)}
     meta["string_stable"] = string_stable(summary) if len(summary) else None
-    return Results(path.to_frame(), trajectory, errors, summary, meta)
+    return Results(path.to_frame(), trajectory, errors, summary, meta, events)

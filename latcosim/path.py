@@ -88,6 +88,8 @@ class DesiredPath:
     def __init__(self, curve: Curve, closed: bool, window: float = 3.0):
         self.curve = curve
         self.closed = closed
+        self.lane_width = 3.2
+        """Width [m] of the lanes the path runs on (set from the network when built from it)."""
         self.spacing = float(curve.l[1] - curve.l[0])
         n = len(curve.l)
         self.length = n * self.spacing if closed else float(curve.l[-1])

@@ -10,6 +10,8 @@ Files written by :meth:`Results.export` (a contract: names and units stay):
   LFP: ``u_l, v2v_valid``);
 - ``path.csv``: ``l, x, y, heading, curvature`` of the desired path (one lap on a circuit);
 - ``summary.csv``: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat, ratio_e_lat, ratio_e``;
+- ``events.csv``: ``t, l, vehicle, kind, detail`` (cut-ins, collisions, fallbacks, lane
+  departures, members that left: :mod:`latcosim.events`), counts per kind in ``meta.json``;
 - ``meta.json``: resolved config, versions, window, verdict, ``complete``; and
   ``config.toml``, the resolved config, runnable again with ``latcosim run``.
 """
@@ -44,6 +46,7 @@ class Results:
     errors: pd.DataFrame
     summary: pd.DataFrame
     meta: dict
+    events: pd.DataFrame | None = None
 
     @property
     def complete(self) -> bool:
@@ -61,6 +64,8 @@ class Results:
         self.trajectory.to_csv(directory / "trajectory.csv", index=False)
         self.errors.to_csv(directory / "errors.csv", index=False)
         self.summary.to_csv(directory / "summary.csv", index=False)
+        if self.events is not None:
+            self.events.to_csv(directory / "events.csv", index=False)
         (directory / "meta.json").write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
         (directory / "config.toml").write_bytes(tomli_w.dumps(self.meta["config"]).encode())
         return directory

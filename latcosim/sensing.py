@@ -77,12 +77,15 @@ class RecordedPaths:
         behind = np.round(np.asarray(follower_distance) / self.min_spacing).astype(np.int64)
         self.pointer = np.maximum(self.history.count - 1 - behind, 0)
 
-    def record(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray) -> None:
-        """Record the predecessors' sensed poses (arrays over followers)."""
+    def record(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
+               visible: np.ndarray | None = None) -> None:
+        """Record the predecessors' sensed poses (arrays over followers), where ``visible``."""
         h = self.history
         dx, dy = x - h.last("x"), y - h.last("y")
         moved = np.hypot(dx, dy)
         mask = (moved >= self.min_spacing) | (h.count == 0)
+        if visible is not None:
+            mask &= visible
         s = np.where(h.count == 0, 0.0, h.last("s") + moved)
         h.append(mask, {"x": x, "y": y, "psi": psi, "s": s})
 

@@ -23,6 +23,14 @@ real junctions, where a pose inside the junction lies on internal lanes of other
 connections too; SUMO then scans the rest of the route, so its cost grows with it."""
 
 
+class VehicleLost(LatcosimError):
+    """A platoon vehicle is no longer in the simulation (``vehicle``: its id)."""
+
+    def __init__(self, message: str, vehicle: str):
+        super().__init__(message)
+        self.vehicle = vehicle
+
+
 @dataclass(frozen=True)
 class RoadPosition:
     """A place on SUMO's road network: ``edge`` id, ``lane`` index, ``pos`` [m] along the lane."""
@@ -166,6 +174,38 @@ class Simulation:
         get = self._vehicle.getRoute
         return [tuple(get(i)) for i in ids]
 
+    def leaders(self, ids: list[str], distance: float) -> list[str]:
+        """Id of the vehicle ahead of each (within ``distance`` [m] on its route; '' if none)."""
+        out = []
+        for vid in ids:
+            leader = self._vehicle.getLeader(vid, distance)
+            out.append(leader[0] if leader else "")
+        return out
+
+    def collisions(self) -> list[tuple[str, str]]:
+        """``(collider, victim)`` of the collisions of the last step."""
+        return [(c.collider, c.victim) for c in self._simulation.getCollisions()]
+
+    def lane_position(self, vehicle_id: str) -> tuple[str, int, float]:
+        """``(edge, lane index, position [m])`` of a vehicle's front bumper."""
+        return (self._vehicle.getRoadID(vehicle_id), int(self._vehicle.getLaneIndex(vehicle_id)),
+                float(self._vehicle.getLanePosition(vehicle_id)))
+
+    def lane_count(self, edge: str) -> int:
+        """Number of lanes of an edge."""
+        return int(self._sumo.edge.getLaneNumber(edge))
+
+    def cut_in(self, vehicle_id: str, edges: list[str] | None, lane: int, pos: float,
+               speed: float, target_lane: int, duration: float) -> None:
+        """Make ``vehicle_id`` change to ``target_lane``; with ``edges``, first add it there
+        (on ``lane`` at ``pos`` [m], driving ``speed`` [m/s])."""
+        if edges is not None:
+            route_id = f"{vehicle_id}_route"
+            self._sumo.route.add(route_id, edges)
+            self._vehicle.add(vehicle_id, route_id, departLane=str(lane), departPos=repr(pos),
+                              departSpeed=repr(speed))
+        self._vehicle.changeLane(vehicle_id, target_lane, duration)
+
     def departed(self) -> list[str]:
         """Vehicles that entered the road in the last step."""
         return list(self._simulation.getDepartedIDList())
@@ -194,11 +234,10 @@ class Simulation:
         try:
             return np.array([get(i) for i in ids])
         except Exception:  # noqa: BLE001 - libsumo.TraCIException or traci's
-            lost = [i for i in ids if i not in self.present()]
-            raise LatcosimError(
-                f"platoon vehicle {', '.join(lost) or '?'} left the simulation at t = "
-                f"{self.time():.2f} s (SUMO put it on another edge or removed it; its lateral "
-                "error was too large)") from None
+            lost = [i for i in ids if i not in self.present()] or ["?"]
+            raise VehicleLost(
+                f"platoon vehicle {', '.join(lost)} left the simulation at t = "
+                f"{self.time():.2f} s (it arrived, collided or was removed)", lost[0]) from None
 
     def odometers(self, ids: list[str]) -> np.ndarray:
         """Distance driven [m]."""

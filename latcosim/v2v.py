@@ -36,10 +36,15 @@ class MessageBuffers:
         self.pointer = np.zeros(followers, dtype=np.int64)
         self._width = 64
 
-    def send(self, l: np.ndarray, values: dict[str, np.ndarray]) -> None:
-        """Deliver the senders' messages (arrays over followers: row ``j`` from vehicle ``j``)."""
+    def send(self, l: np.ndarray, values: dict[str, np.ndarray],
+             delivered: np.ndarray | None = None) -> None:
+        """Deliver the senders' messages (arrays over followers: row ``j`` from vehicle ``j``),
+        to the rows ``delivered`` only if given; a message older than the last kept is
+        dropped."""
         h = self.history
         mask = (l >= h.last("l") + self.min_spacing) | (h.count == 0)
+        if delivered is not None:
+            mask &= delivered
         h.append(mask, {"l": l, **values})
 
     def receive(self, l: np.ndarray):

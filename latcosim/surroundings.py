@@ -1,0 +1,84 @@
+"""What happens around the platoon during a run: who sees whom, cut-ins, collisions.
+
+Discrete events are collected as rows ``(t, l, vehicle, kind, detail)`` for ``events.csv``
+(see :mod:`latcosim.events`). What each strategy does on a cut-in: FF's onboard sensor sees
+the vehicle physically ahead, so its predecessor is hidden (with ``sensing.occlusion``) and
+it keeps tracking the path recorded so far; LFP still hears its platoon predecessor over V2V
+and keeps its learned input; SUMO's car following of the follower reacts to the intruder.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from latcosim.config import Config
+from latcosim.exceptions import LatcosimError
+from latcosim.sumo import Simulation
+
+SENSING_LOOKAHEAD = 250.0
+"""How far ahead [m] SUMO is asked for a follower's leader when checking occlusion."""
+
+
+class Surroundings:
+    """Per-step checks of the platoon's surroundings, with an event log."""
+
+    def __init__(self, config: Config, ids: list[str]):
+        self.config = config
+        self.ids = ids
+        self.events: list[dict] = []
+        self.pending = sorted(config.cut_ins, key=lambda c: c.time)
+        self.sensing = config.controller.strategy == "ff" and (
+            config.sensing.occlusion or config.sensing.range > 0.0)
+
+    def log(self, t: float, l: float, vehicle: str, kind: str, detail: str) -> None:
+        """Record one event."""
+        self.events.append({"t": t, "l": l, "vehicle": vehicle, "kind": kind, "detail": detail})
+
+    def visible(self, sim: Simulation, x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
+        """Whether each vehicle's sensor sees its predecessor (None when sensing is perfect)."""
+        if not self.sensing:
+            return None
+        c = self.config.sensing
+        seen = np.ones(len(self.ids), bool)
+        if c.range > 0.0:
+            seen[1:] = np.hypot(np.diff(x), np.diff(y)) <= c.range
+        if c.occlusion:
+            leaders = sim.leaders(self.ids[1:], SENSING_LOOKAHEAD)
+            seen[1:] &= np.array([lead in ("", pred) for lead, pred in zip(leaders, self.ids)])
+        return seen
+
+    def step(self, sim: Simulation, t: float, l: np.ndarray) -> None:
+        """Collisions of platoon members in the last step, and cut-ins that are due."""
+        members = set(self.ids)
+        for collider, victim in sim.collisions():
+            for vid in (collider, victim):
+                if vid in members:
+                    self.log(t, float(l[self.ids.index(vid)]), vid, "collision",
+                             f"{collider} hit {victim}")
+        while self.pending and t >= self.pending[0].time - 1e-9:
+            self._cut_in(sim, t, l, self.pending.pop(0))
+
+    def _cut_in(self, sim: Simulation, t: float, l: np.ndarray, cut) -> None:
+        if cut.behind >= len(self.ids):
+            raise LatcosimError(f"cut_ins.behind = {cut.behind}: the platoon has no member "
+                                f"behind vehicle {cut.behind} (it has {len(self.ids)})")
+        ahead, follower = self.ids[cut.behind - 1], self.ids[cut.behind]
+        edge, lane, pos = sim.lane_position(follower)
+        _, _, ahead_pos = sim.lane_position(ahead)
+        if cut.vehicle:
+            if cut.vehicle not in sim.present():
+                raise LatcosimError(f"cut-in vehicle '{cut.vehicle}' is not in the scenario at "
+                                    f"t = {t:.1f} s: fix cut_ins.vehicle or cut_ins.time")
+            name, edges = cut.vehicle, None
+        else:
+            name, edges = f"cut_in_{len(self.events)}", sim.route_ahead(follower)
+        lanes = sim.lane_count(edge)
+        side = lane + 1 if lane + 1 < lanes else lane - 1
+        if edges is not None and side < 0:
+            raise LatcosimError(f"no lane beside the platoon on '{edge}' for a cut-in at "
+                                f"t = {t:.1f} s: move the cut-in to a multi-lane road")
+        gap_middle = pos + max(ahead_pos - pos, 0.0) / 2.0 if ahead_pos > pos else pos + 5.0
+        speed = float(sim.speeds([follower])[0])
+        sim.cut_in(name, edges, side, gap_middle, speed, lane, cut.duration)
+        self.log(t, float(l[cut.behind]), follower, "cut_in",
+                 f"{name} into the gap between {ahead} and {follower}")
