@@ -62,6 +62,10 @@ class LateralController(Protocol):
         """Steering angles for this step."""
         ...
 
+    def relink(self, leaving: int) -> None:
+        """Platoon member ``leaving`` (leader 0) left; the chain closes around it."""
+        ...
+
 
 Factory = Callable[[ControllerGains, BicycleParameters, int, float, Information],
                    LateralController]

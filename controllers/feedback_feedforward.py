@@ -34,6 +34,15 @@ class FeedbackFeedforward:
         self.paths = RecordedPaths(max(vehicles - 1, 0), history_length=4.0 * spacing + 200.0)
         self._seeded = False
 
+    def relink(self, leaving: int) -> None:
+        """Vehicle ``leaving`` (index in the platoon, leader 0) left: its follower now follows
+        its predecessor, reusing what the leaving vehicle had received about that one."""
+        n = self.paths.history.rows + 1
+        remove = leaving if leaving < n - 1 else leaving - 1
+        relocate = leaving - 1 if 0 < leaving < n - 1 else None
+        self.paths.relink(remove, relocate)
+        self.sensor.rows -= 1
+
     def steer(self, obs: Observation) -> Command:
         """Leader on the desired path, followers on their recorded reference paths."""
         g, n = self.gains, len(obs.vx)

@@ -36,6 +36,16 @@ class LearnFromPredecessor:
         self.messages = MessageBuffers(max(vehicles - 1, 0), (*names, "u_l"),
                                        history_length=4.0 * spacing + 200.0)
 
+    def relink(self, leaving: int) -> None:
+        """Vehicle ``leaving`` (index in the platoon, leader 0) left: its follower now follows
+        its predecessor, reusing what the leaving vehicle had received about that one."""
+        n = self.messages.history.rows + 1
+        remove = leaving if leaving < n - 1 else leaving - 1
+        relocate = leaving - 1 if 0 < leaving < n - 1 else None
+        self.messages.relink(remove, relocate)
+        if self.channel is not None:
+            self.channel.remove_row(remove)
+
     def steer(self, obs: Observation) -> Command:
         """Feedback on the desired-path errors plus the learned term."""
         g, n = self.gains, len(obs.vx)

@@ -94,6 +94,14 @@ class Channel:
         self.pending.append((np.broadcast_to(arrival, (self.rows,)).copy(), ~lost, l.copy(),
                              {k: v.copy() for k, v in values.items()}))
 
+    def remove_row(self, row: int) -> None:
+        """Drop one link (its messages in flight too)."""
+        self.rows -= 1
+        self.bad = np.delete(self.bad, row)
+        self.pending = [(np.delete(a, row), np.delete(m, row), np.delete(l, row),
+                         {k: np.delete(v, row) for k, v in values.items()})
+                        for a, m, l, values in self.pending]
+
     def deliver(self, t: float, buffers) -> None:
         """Hand the messages that have arrived by ``t`` to the receivers' ``buffers``."""
         keep = []

@@ -255,6 +255,27 @@ class CutIn:
 
 
 @dataclass(frozen=True)
+class Removal:
+    """A platoon member taken out of the simulation ([[removals]]): its follower then follows
+    its predecessor.
+
+    Attributes
+    ----------
+    time : float
+        When [s].
+    member : int
+        Which member, counted from 1 (the leader) in the platoon as it started.
+    """
+
+    time: float = 0.0
+    member: int = 1
+
+    def __post_init__(self):
+        if self.time < 0.0 or self.member < 1:
+            raise ValueError("removals: time must not be negative and member counts from 1")
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole run."""
 
@@ -267,6 +288,7 @@ class Config:
     v2v: ChannelConfig = field(default_factory=ChannelConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     cut_ins: tuple[CutIn, ...] = ()
+    removals: tuple[Removal, ...] = ()
 
 
 PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"),

@@ -67,10 +67,24 @@ class Platoon:
     route_repairs: int = 0
     off_lane: np.ndarray | None = None
     _lost_run: np.ndarray | None = None
+    rows: list[int] = field(default_factory=list)
+    left: list[str] = field(default_factory=list)
 
     def __post_init__(self):
+        self.rows = list(range(len(self.ids)))
         self.off_lane = np.zeros(len(self.ids), dtype=int)
         self._lost_run = np.zeros(len(self.ids), dtype=int)
+
+    def remove(self, k: int) -> None:
+        """Drop member ``k`` (index in the current platoon) from every array."""
+        del self.ids[k], self.rows[k], self.routes[k]
+        if self.indices:
+            del self.indices[k]
+        self.state = np.delete(self.state, k, axis=0)
+        self.l = np.delete(self.l, k)
+        self.off_road = np.delete(self.off_road, k)
+        self.off_lane = np.delete(self.off_lane, k)
+        self._lost_run = np.delete(self._lost_run, k)
 
     def off_lane_run(self, lost: np.ndarray) -> np.ndarray:
         """Consecutive lane checks each vehicle has been off SUMO's lanes."""
@@ -312,7 +326,12 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     try:
         while True:
             sim.execute_move()
-            vx = sim.speeds(ids)
+            try:
+                vx = sim.speeds(ids)
+            except VehicleLost as lost:
+                previous = leave(sim, platoon, controller, lost, t, previous)
+                state, ids = platoon.state, platoon.ids
+                vx = sim.speeds(ids)
             track = path.project(state[:, vehicle.X], state[:, vehicle.Y], platoon.l)
             e_heading = wrap_angle(state[:, vehicle.PSI] - track.heading)
             vy, r = state[:, vehicle.VY], state[:, vehicle.R]
@@ -330,7 +349,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
                 "x": observation.x, "y": observation.y, "heading": observation.psi,
                 "speed": vx, "steer": steer, "l": track.l, "e_lat": track.e_lat,
                 "e_heading": e_heading, "vy": vy, "r": r, "off_road": platoon.off_road,
-                **command.columns})
+                **command.columns}, platoon.rows)
             platoon.l = track.l
             ramp = np.zeros_like(steer) if previous is None else (steer - previous) / dt
             end = np.minimum(np.maximum(steer + ramp * dt, -p.max_steer), p.max_steer)
@@ -364,6 +383,25 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     finally:
         if bar is not None:
             bar.close()
+
+
+def leave(sim: Simulation, platoon: Platoon, controller, lost: VehicleLost, t: float,
+          previous):
+    """Close the platoon around members SUMO no longer has (arrived, collided, removed):
+    each one's follower now follows its predecessor. Returns ``previous`` without them."""
+    present = sim.present()
+    for k in reversed([k for k, v in enumerate(platoon.ids) if v not in present]):
+        vid = platoon.ids[k]
+        platoon.events.append({"t": t, "l": float(platoon.l[k]), "vehicle": vid,
+                               "kind": "member_left", "detail": str(lost)})
+        platoon.left.append(vid)
+        controller.relink(k)
+        platoon.remove(k)
+        if previous is not None:
+            previous = np.delete(previous, k)
+    if not platoon.ids:
+        raise lost
+    return previous
 
 
 ROUTE_CHECK_STEPS = 10
@@ -449,6 +487,7 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
                            "SUMO speed = platoon.speed; spacing C.G. to C.G. along the path",
         },
         "off_road": [v for v, off in zip(platoon.ids, platoon.off_road) if off],
+        "left": list(platoon.left),
         "off_road_rule": "|e_lat| > simulation.off_road_distance, or off SUMO's lanes for 1 s",
         "route_repairs": platoon.route_repairs,
         "events": event_counts(events),
@@ -458,11 +497,12 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
         meta.update(window={"start": start, "end": start}, string_stable=None)
         empty = trajectory.iloc[0:0]
         return Results(path.to_frame(), trajectory, empty, empty, meta, events)
-    reached = trajectory.groupby("index")["l"].max().min()
+    finished = trajectory[~trajectory["vehicle"].isin(platoon.left)]
+    reached = finished.groupby("index")["l"].max().min()
     end = float(min(end, reached))
     spacing = config.output.grid_spacing
     grid = start + spacing * np.arange(int(np.floor((end - start) / spacing + 1e-9)) + 1)
-    errors = on_arc_length_grid(trajectory, grid) if end > start else trajectory.iloc[0:0]
+    errors = on_arc_length_grid(finished, grid) if end > start else trajectory.iloc[0:0]
     summary = summarise(errors) if end > start else errors
     meta["window"] = {"start": start, "end": end, "full_lap": bool(plan_.closed and complete)}
     meta["string_stable"] = string_stable(summary) if len(summary) else None

@@ -26,6 +26,9 @@ def derived_events(trajectory: pd.DataFrame, lane_width: float, vehicle_width: f
     rows = []
     limit = lane_width / 2.0 - vehicle_width / 2.0
     for vehicle, log in trajectory.groupby("vehicle", sort=False):
+        log = log[log["l"].notna()]  # steps after the vehicle left the platoon
+        if log.empty:
+            continue
         t, l = log["t"].to_numpy(), log["l"].to_numpy()
         checks = {"lane_departure": np.abs(log["e_lat"].to_numpy()) > limit}
         for column, kind in (("v2v_valid", "v2v_fallback"), ("sensing_valid", "sensing_fallback")):

@@ -42,6 +42,13 @@ class History:
         self.values[rows, self.count[rows] % self.capacity] = sample[rows]
         self.count[rows] += 1
 
+    def remove_row(self, row: int) -> None:
+        """Drop one row (a follower that left, or whose predecessor left)."""
+        self.values = np.delete(self.values, row, axis=0)
+        self.count = np.delete(self.count, row)
+        self.rows -= 1
+        self._rows = np.arange(self.rows)
+
     def last(self, name: str) -> np.ndarray:
         """Latest sample of channel ``name`` of each row (undefined for empty rows)."""
         return self.values[self._rows, (self.count - 1) % self.capacity, self.channels[name]]

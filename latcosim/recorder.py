@@ -24,8 +24,10 @@ class Recorder:
         self._t = np.empty(chunk)
         self._columns: dict[str, np.ndarray] = {}
 
-    def record(self, t: float, values: dict[str, np.ndarray]) -> None:
-        """Store one step: time ``t`` [s] and arrays over vehicles."""
+    def record(self, t: float, values: dict[str, np.ndarray],
+               rows: list[int] | None = None) -> None:
+        """Store one step: time ``t`` [s] and arrays over vehicles (over the vehicles
+        ``rows`` only, if given: the others, which left the platoon, stay NaN)."""
         k = self.steps
         if k == len(self._t):
             self._t = np.concatenate((self._t, np.empty(self.chunk)))
@@ -41,7 +43,10 @@ class Recorder:
                 fill = False if dtype is bool else np.nan
                 array = np.full((len(self._t), len(self.ids)), fill, dtype=dtype)
                 self._columns[name] = array
-            array[k] = value
+            if rows is None or len(rows) == len(self.ids):
+                array[k] = value
+            else:
+                array[k, rows] = value
         self.steps = k + 1
 
     def column(self, name: str) -> np.ndarray:

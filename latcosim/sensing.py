@@ -89,9 +89,26 @@ class RecordedPaths:
         s = np.where(h.count == 0, 0.0, h.last("s") + moved)
         h.append(mask, {"x": x, "y": y, "psi": psi, "s": s})
 
+    def relink(self, remove: int, relocate: int | None) -> None:
+        """Drop row ``remove``; row ``relocate`` now serves a follower farther back, so its
+        closest point is found again among all its stored samples."""
+        self.history.remove_row(remove)
+        self.pointer = np.delete(self.pointer, remove)
+        self._relocate = {r - (r > remove) for r in getattr(self, "_relocate", set())
+                          if r != remove}
+        if relocate is not None:
+            self._relocate.add(relocate)
+
     def project(self, px: np.ndarray, py: np.ndarray, psi: np.ndarray) -> ReferenceTracking:
         """Project the followers' C.G. positions ``(px, py)`` on their recorded paths."""
         h = self.history
+        for row in getattr(self, "_relocate", ()):
+            n = int(min(h.count[row], h.capacity))
+            samples = np.arange(h.count[row] - n, h.count[row])
+            d2 = ((h.values[row, samples % h.capacity, 0] - px[row]) ** 2
+                  + (h.values[row, samples % h.capacity, 1] - py[row]) ** 2)
+            self.pointer[row] = samples[int(np.argmin(d2))]
+        self._relocate = set()
         samples = h.window(self.pointer - self._back, self._width)
         proj = project_on_windows(px, py, h.take("x", samples), h.take("y", samples))
         rows = np.arange(h.rows)

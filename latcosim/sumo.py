@@ -206,6 +206,10 @@ class Simulation:
                               departSpeed=repr(speed))
         self._vehicle.changeLane(vehicle_id, target_lane, duration)
 
+    def remove(self, vehicle_id: str) -> None:
+        """Take a vehicle out of the simulation."""
+        self._vehicle.remove(vehicle_id)
+
     def departed(self) -> list[str]:
         """Vehicles that entered the road in the last step."""
         return list(self._simulation.getDepartedIDList())

@@ -27,6 +27,8 @@ class Surroundings:
         self.ids = ids
         self.events: list[dict] = []
         self.pending = sorted(config.cut_ins, key=lambda c: c.time)
+        self.removals = sorted(config.removals, key=lambda r: r.time)
+        self.original = list(ids)
         self.sensing = config.controller.strategy == "ff" and (
             config.sensing.occlusion or config.sensing.range > 0.0)
 
@@ -57,6 +59,14 @@ class Surroundings:
                              f"{collider} hit {victim}")
         while self.pending and t >= self.pending[0].time - 1e-9:
             self._cut_in(sim, t, l, self.pending.pop(0))
+        while self.removals and t >= self.removals[0].time - 1e-9:
+            removal = self.removals.pop(0)
+            if removal.member > len(self.original):
+                raise LatcosimError(f"removals.member = {removal.member}: the platoon has "
+                                    f"{len(self.original)} members")
+            vid = self.original[removal.member - 1]
+            if vid in sim.present():
+                sim.remove(vid)
 
     def _cut_in(self, sim: Simulation, t: float, l: np.ndarray, cut) -> None:
         if cut.behind >= len(self.ids):

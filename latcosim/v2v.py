@@ -47,6 +47,26 @@ class MessageBuffers:
             mask &= delivered
         h.append(mask, {"l": l, **values})
 
+    def relink(self, remove: int, relocate: int | None) -> None:
+        """Drop row ``remove``; row ``relocate`` now serves a follower farther back, so its
+        search pointer is found again from all its stored messages."""
+        self.history.remove_row(remove)
+        self.pointer = np.delete(self.pointer, remove)
+        self._relocate = getattr(self, "_relocate", set())
+        self._relocate = {r - (r > remove) for r in self._relocate if r != remove}
+        if relocate is not None:
+            self._relocate.add(relocate)
+
+    def _find(self, l: np.ndarray) -> None:
+        """Global search of the pointer of rows marked by :meth:`relink`."""
+        h = self.history
+        for row in getattr(self, "_relocate", ()):
+            n = int(min(h.count[row], h.capacity))
+            samples = np.arange(h.count[row] - n, h.count[row])
+            stored = h.values[row, samples % h.capacity, 0]
+            self.pointer[row] = samples[max(int(np.searchsorted(stored, l[row])) - 1, 0)]
+        self._relocate = set()
+
     def receive(self, l: np.ndarray):
         """Messages interpolated at the followers' arc lengths ``l`` [m].
 
@@ -54,6 +74,8 @@ class MessageBuffers:
         where no received message brackets ``l`` (values are then zero).
         """
         h = self.history
+        if getattr(self, "_relocate", None):
+            self._find(l)
         samples = h.window(self.pointer - 2, self._width)
         ls = h.take("l", samples)
         below = np.sum(ls <= l[:, None], axis=1) - 1
