@@ -69,6 +69,7 @@ class Platoon:
     _lost_run: np.ndarray | None = None
     rows: list[int] = field(default_factory=list)
     left: list[str] = field(default_factory=list)
+    clearance: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self):
         self.rows = list(range(len(self.ids)))
@@ -313,6 +314,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
                                  Information(config.v2v, config.sensing, config.simulation.seed))
     surroundings = Surroundings(config, platoon.ids)
     surroundings.events = platoon.events
+    surroundings.min_clearance = platoon.clearance
     max_time = config.simulation.max_time or (
         (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
     bar = _progress_bar(progress, plan_)
@@ -364,6 +366,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
             steps += 1
             surroundings.step(sim, t, platoon.l)
             if steps % 10 == 0:
+                surroundings.clearance(sim, p.width, p.length)
                 lost = np.array([lane == "" for lane in sim.lanes(ids)])
                 platoon.off_lane += lost
                 # Off SUMO's lanes for a whole second: off the road.
@@ -504,6 +507,8 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
     grid = start + spacing * np.arange(int(np.floor((end - start) / spacing + 1e-9)) + 1)
     errors = on_arc_length_grid(finished, grid) if end > start else trajectory.iloc[0:0]
     summary = summarise(errors) if end > start else errors
+    if len(summary):
+        summary["min_lateral_clearance"] = summary["vehicle"].map(platoon.clearance)
     meta["window"] = {"start": start, "end": end, "full_lap": bool(plan_.closed and complete)}
     meta["string_stable"] = string_stable(summary) if len(summary) else None
     return Results(path.to_frame(), trajectory, errors, summary, meta, events)

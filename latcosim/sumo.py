@@ -206,6 +206,19 @@ class Simulation:
                               departSpeed=repr(speed))
         self._vehicle.changeLane(vehicle_id, target_lane, duration)
 
+    def neighbours(self, vehicle_id: str) -> set[str]:
+        """Vehicles beside ``vehicle_id`` on its left and right lanes (leaders and followers)."""
+        found = set()
+        for mode in (0, 1, 2, 3):
+            found.update(v for v, _ in self._vehicle.getNeighbors(vehicle_id, mode))
+        return found
+
+    def footprint(self, vehicle_id: str) -> tuple[float, float, float, float, float]:
+        """``(x, y, angle_deg, length, width)``: front-bumper pose and size of a vehicle."""
+        v = self._vehicle
+        x, y = v.getPosition(vehicle_id)
+        return x, y, v.getAngle(vehicle_id), v.getLength(vehicle_id), v.getWidth(vehicle_id)
+
     def remove(self, vehicle_id: str) -> None:
         """Take a vehicle out of the simulation."""
         self._vehicle.remove(vehicle_id)

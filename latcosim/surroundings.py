@@ -28,9 +28,33 @@ class Surroundings:
         self.events: list[dict] = []
         self.pending = sorted(config.cut_ins, key=lambda c: c.time)
         self.removals = sorted(config.removals, key=lambda r: r.time)
+        self.min_clearance: dict[str, float] = {}
         self.original = list(ids)
         self.sensing = config.controller.strategy == "ff" and (
             config.sensing.occlusion or config.sensing.range > 0.0)
+
+    def clearance(self, sim: Simulation, width: float, length: float) -> None:
+        """Lateral clearance [m] of each platoon vehicle to other vehicles alongside it
+        (overlapping it lengthwise), body side to body side; the minimum is kept per vehicle
+        in ``min_clearance``."""
+        members = set(self.ids)
+        for vid in self.ids:
+            others = sim.neighbours(vid) - members
+            if not others:
+                continue
+            x, y, angle, _, _ = sim.footprint(vid)
+            heading = np.radians(90.0 - angle)
+            tx, ty = np.cos(heading), np.sin(heading)
+            cx, cy = x - 0.5 * length * tx, y - 0.5 * length * ty
+            for other in others:
+                ox, oy, oangle, olength, owidth = sim.footprint(other)
+                # Centre of the other vehicle, from its front bumper.
+                oh = np.radians(90.0 - oangle)
+                dx = ox - 0.5 * olength * np.cos(oh) - cx
+                dy = oy - 0.5 * olength * np.sin(oh) - cy
+                if abs(dx * tx + dy * ty) < 0.5 * (length + olength):
+                    gap = abs(-dx * ty + dy * tx) - 0.5 * (width + owidth)
+                    self.min_clearance[vid] = min(self.min_clearance.get(vid, np.inf), gap)
 
     def log(self, t: float, l: float, vehicle: str, kind: str, detail: str) -> None:
         """Record one event."""
