@@ -1,0 +1,94 @@
+"""Mixed traffic and imperfect information with real SUMO: background traffic, cut-ins,
+members that leave, V2V delay and loss, bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from latcosim import cosim
+from tests.integration.conftest import EXPERIMENTS, paper_config
+
+CUT_IN = "cut_ins=[{time=75.0, behind=2}]"
+
+
+@pytest.fixture(scope="module")
+def cut_in_runs():
+    """4 vehicles inserted into the highway's own traffic at 60 s; a car cuts in behind
+    vehicle 2 at 75 s."""
+    return {s: cosim.run(paper_config("highway_traffic", "platoon.vehicles=4", CUT_IN,
+                                      f"controller.strategy={s}"), progress=False)
+            for s in ("lfp", "ff")}
+
+
+def test_background_traffic_runs_alongside_the_platoon(cut_in_runs):
+    result = cut_in_runs["lfp"]
+    assert result.complete, result.meta["message"]
+    assert result.meta["config"]["simulation"]["lateral_resolution"] > 0.0  # sublane model on
+    clearance = result.summary["min_lateral_clearance"].dropna()
+    # Vehicles of the scenario's demand passed beside the platoon: a lane width minus half
+    # widths (3.5 - 0.95 - 0.9 = 1.65 m) when centred, less when they or we are off-centre.
+    assert len(clearance) >= 1
+    assert 0.0 < clearance.min() < 2.0
+
+
+@pytest.mark.parametrize("strategy", ["lfp", "ff"])
+def test_cut_in_is_recorded_and_the_run_goes_on(cut_in_runs, strategy):
+    result = cut_in_runs[strategy]
+    assert result.complete, result.meta["message"]
+    events = result.events
+    cut = events[events["kind"] == "cut_in"]
+    assert len(cut) == 1 and cut["vehicle"].iloc[0] == "v3"
+    assert cut["t"].iloc[0] == pytest.approx(75.0, abs=0.02)
+    if strategy == "ff":
+        # The intruder hides v2's pose from v3's sensor: v3 falls back to its recorded path.
+        hidden = events[(events["kind"] == "sensing_fallback") & (events["vehicle"] == "v3")]
+        assert len(hidden) >= 1 and hidden["t"].min() >= 75.0
+    else:
+        # V2V still hears the platoon predecessor: no fallback for v3 after the cut-in.
+        assert not ((events["kind"] == "v2v_fallback") & (events["vehicle"] == "v3")).any()
+    assert np.isfinite(result.summary["l2_e_lat"]).all()
+
+
+def test_a_removed_member_is_recorded_and_the_chain_closes():
+    result = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4",
+                                    "removals=[{time=30.0, member=2}]"), progress=False)
+    assert result.complete, result.meta["message"]
+    events = result.events
+    left = events[events["kind"] == "member_left"]
+    assert list(left["vehicle"]) == ["v2"] and left["t"].iloc[0] == pytest.approx(30.0, abs=0.02)
+    assert list(result.summary["vehicle"]) == ["v1", "v3", "v4"]
+    # v3 now learns from v1, and the chain stays string stable in e_lat.
+    assert result.meta["string_stable"]["e_lat"] is True
+    assert not ((events["kind"] == "v2v_fallback") & (events["vehicle"] == "v3")).any()
+
+
+def test_lfp_stays_string_stable_with_100_ms_delay_and_20_percent_loss():
+    """Messages are indexed by arc length and the follower is 20 m (2 s) behind: a 0.1 s
+    delay and 20 % loss leave it plenty of data for its own arc length."""
+    ideal = cosim.run(paper_config("paper_lfp"), progress=False)
+    lossy = cosim.run(paper_config("paper_lfp", "v2v.delay=0.1", "v2v.loss=0.2"),
+                      progress=False)
+    assert lossy.meta["string_stable"]["e_lat"] is True
+    assert np.all(np.diff(lossy.summary["l2_e_lat"].to_numpy()) < 0.0)
+    np.testing.assert_allclose(lossy.summary["l2_e_lat"], ideal.summary["l2_e_lat"], rtol=0.01)
+
+
+@pytest.mark.parametrize(("override", "needle"), [
+    ("v2v.loss=1.5", "v2v.loss"),
+    ("v2v.delay=-0.1", "v2v.delay"),
+    ("platoon.car_following=Wiedemann", "car_following"),
+    ("cut_ins=[{time=1.0, behind=1, vehicle='ghost'}]", "ghost"),
+])
+def test_bad_mixed_traffic_input_is_one_line_exit_2(override, needle, tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "latcosim.cli", "run", str(EXPERIMENTS / "paper_lfp.toml"),
+         "--set", "platoon.vehicles=2", "--set", override, "--quiet", "--out", str(tmp_path / "run")],
+        capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in result.stderr
+    assert needle in lines[0]
