@@ -48,6 +48,9 @@ class ChannelConfig:
             raise ValueError(f"v2v.burst is a mean run length, at least 1, got {self.burst}")
         if self.rate < 0.0:
             raise ValueError("v2v.rate must not be negative [Hz]")
+        if self.burst > 1.0 and self.loss * (1.0 + self.burst) > self.burst:
+            raise ValueError(f"v2v.loss = {self.loss} cannot come in bursts of {self.burst}: "
+                             "mean bursts need loss <= burst / (1 + burst)")
 
     @property
     def ideal(self) -> bool:
@@ -86,7 +89,8 @@ class Channel:
         if c.rate > 0.0:
             if t < self.next_send - 1e-9:
                 return
-            self.next_send = max(self.next_send + 1.0 / c.rate, t)
+            following = self.next_send + 1.0 / c.rate
+            self.next_send = following if following > t else t + 1.0 / c.rate
         lost = self._lost()
         self.sent += self.rows
         self.lost += int(lost.sum())

@@ -126,9 +126,25 @@ class RecordedPaths:
         ds = s_ends[:, 1] - s_ends[:, 0]
         curvature = np.where(ds > 0, (psi_ends[:, 1] - psi_ends[:, 0]) / np.where(ds > 0, ds, 1), 0)
         psi_ref = p0 + f[:, 0] * (p1 - p0)
+        s_ref = s0 + f[:, 0] * (s1 - s0)
+        e_lat = proj.offset
+        # Past the newest sample (the predecessor unseen for a while), the recorded path goes
+        # on straight along the last recorded yaw.
+        newest = h.count - 1
+        past = (k1 == newest) & ((k0 == k1) | (proj.fraction >= 1.0 - 1e-12))
+        if past.any():
+            last = h.take_all(newest[:, None])[:, 0]
+            x, y, yaw, s_last = last[:, 0], last[:, 1], last[:, 2], last[:, 3]
+            dx, dy = px - x, py - y
+            along = dx * np.cos(yaw) + dy * np.sin(yaw)
+            past &= along > 0.0
+            e_lat = np.where(past, -dx * np.sin(yaw) + dy * np.cos(yaw), e_lat)
+            s_ref = np.where(past, s_last + along, s_ref)
+            psi_ref = np.where(past, yaw, psi_ref)
+            curvature = np.where(past, 0.0, curvature)
         return ReferenceTracking(
-            s=s0 + f[:, 0] * (s1 - s0),
-            e_lat=proj.offset,
+            s=s_ref,
+            e_lat=e_lat,
             e_heading=wrap_angle(psi - psi_ref),
             curvature=curvature,
         )

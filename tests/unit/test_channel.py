@@ -47,6 +47,12 @@ class Spy:
     def receive(self, l):
         return self.inner.receive(l)
 
+    def __getattr__(self, name):  # anything else MessageBuffers offers
+        inner = self.__dict__.get("inner")
+        if inner is None:
+            raise AttributeError(name)
+        return getattr(inner, name)
+
 
 def deliver(channel: Channel, spy: Spy, t: float) -> None:
     spy.t = t
@@ -171,9 +177,6 @@ def test_no_loss_with_delay_delivers_every_message_once():
     assert channel.lost == 0 and not channel.pending
 
 
-@pytest.mark.xfail(strict=True, reason="ChannelConfig accepts loss > burst / (1 + burst), "
-                   "which the Gilbert-Elliott chain cannot produce (enter > 1): loss=0.8, "
-                   "burst=2 loses 2/3 of the messages")
 def test_infeasible_loss_and_burst_are_rejected_or_honoured():
     try:
         config = ChannelConfig(loss=0.8, burst=2.0)
@@ -279,9 +282,6 @@ def test_rate_limits_the_messages_per_second(rate, count):
         np.testing.assert_allclose(times, expected, atol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="Channel.transmit sets next_send = max(next_send + "
-                   "1/rate, t) = t when the first call (or a call after a pause) is later than "
-                   "the schedule, so the next step sends a second message")
 def test_rate_when_the_run_starts_late():
     times = send_times(10.0, t0=5.0)
     np.testing.assert_allclose(np.diff(times), 0.1, atol=1e-9)
@@ -507,10 +507,6 @@ def test_ff_records_nothing_while_the_predecessor_is_hidden():
     assert hidden_checked == 190
 
 
-@pytest.mark.xfail(strict=True, reason="RecordedPaths.project clips the projection to the "
-                   "recorded samples (project_on_windows clamps the fraction to [0, 1]): past "
-                   "the end of the recorded path e_lat_ref is the distance to the last sample "
-                   "(17.6 m after 20 m), not the offset from the straight extension (0.2 m)")
 def test_ff_follower_past_the_end_of_its_recorded_path_tracks_its_straight_extension():
     for k, _controller, cmd, _before in ff_run(450):
         if k >= 300:  # vehicle 2 is 10 m or more past the last recorded pose
