@@ -73,6 +73,16 @@ Factory = Callable[[ControllerGains, BicycleParameters, int, float, Information]
 information channels."""
 
 
+def relink_rows(vehicles: int, leaving: int) -> tuple[int, int | None]:
+    """Which follower row to drop and which to re-locate when member ``leaving`` (leader 0)
+    of a platoon of ``vehicles`` leaves. Row ``j`` holds what follower ``j + 1`` knows of
+    vehicle ``j``: the leaving vehicle's follower inherits the leaving vehicle's row (what it
+    knew of its own predecessor), found again because that follower is farther back."""
+    remove = leaving if leaving < vehicles - 1 else leaving - 1
+    relocate = leaving - 1 if 0 < leaving < vehicles - 1 else None
+    return remove, relocate
+
+
 def feedback(gains: ControllerGains, e_lat, e_heading, e_lat_rate, e_heading_rate):
     """``-K_P e - K_D e_dot`` [rad] for errors against whatever path is tracked."""
     kp, kd = gains.k_p, gains.k_d

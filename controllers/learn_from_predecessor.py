@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import Command, Observation, feedback, feedforward
+from controllers.base import Command, Observation, feedback, feedforward, relink_rows
 from controllers.gains import ControllerGains
 from latcosim.channel import Channel, Information
 from latcosim.tracking import ErrorRates
@@ -39,9 +39,7 @@ class LearnFromPredecessor:
     def relink(self, leaving: int) -> None:
         """Vehicle ``leaving`` (index in the platoon, leader 0) left: its follower now follows
         its predecessor, reusing what the leaving vehicle had received about that one."""
-        n = self.messages.history.rows + 1
-        remove = leaving if leaving < n - 1 else leaving - 1
-        relocate = leaving - 1 if 0 < leaving < n - 1 else None
+        remove, relocate = relink_rows(self.messages.history.rows + 1, leaving)
         self.messages.relink(remove, relocate)
         if self.channel is not None:
             self.channel.remove_row(remove)
