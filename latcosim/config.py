@@ -255,6 +255,40 @@ class CutIn:
 
 
 @dataclass(frozen=True)
+class Flow:
+    """Background traffic on one route ([[traffic]]), driven by SUMO's own models.
+
+    Attributes
+    ----------
+    route : tuple of str
+        Edges; empty for random trips between random edges of the network.
+    vehicles_per_hour : float
+        Mean rate; departures are a Poisson process seeded by ``simulation.seed``.
+    begin, end : float
+        Time span of the departures [s]; ``end`` 0 means the run's time limit.
+    lane : str
+        SUMO's departLane ("random", "best", "free" or an index).
+    speed_factor : float
+        Mean desired speed relative to the speed limits (SUMO's speedFactor).
+    """
+
+    route: tuple[str, ...] = ()
+    vehicles_per_hour: float = 600.0
+    begin: float = 0.0
+    end: float = 0.0
+    lane: str = "best"
+    speed_factor: float = 1.0
+
+    def __post_init__(self):
+        if not self.vehicles_per_hour > 0.0:
+            raise ValueError("traffic.vehicles_per_hour must be positive")
+        if self.begin < 0.0 or (self.end and self.end < self.begin):
+            raise ValueError("traffic: need 0 <= begin <= end")
+        if not self.speed_factor > 0.0:
+            raise ValueError("traffic.speed_factor must be positive")
+
+
+@dataclass(frozen=True)
 class Removal:
     """A platoon member taken out of the simulation ([[removals]]): its follower then follows
     its predecessor.
@@ -289,6 +323,7 @@ class Config:
     sensing: SensingConfig = field(default_factory=SensingConfig)
     cut_ins: tuple[CutIn, ...] = ()
     removals: tuple[Removal, ...] = ()
+    traffic: tuple[Flow, ...] = ()
 
 
 PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"),

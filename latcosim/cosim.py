@@ -46,7 +46,7 @@ from latcosim.platoon import Plan, laps_needed, plan, plan_from, vehicle_route
 from latcosim.recorder import Recorder
 from latcosim.results import Results
 from latcosim.sumo import Simulation, VehicleLost
-from latcosim.surroundings import Surroundings
+from latcosim.surroundings import Surroundings, add_traffic
 from latcosim.tracking import error_rates
 
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
@@ -121,6 +121,7 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
     state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = start.x, start.y, start.heading
     xf, yf = vehicle.front_bumper(state, p)
     laps = laps_needed(plan_, path.length) if plan_.closed else 0
+    cleared = clear_insertion_area(sim, xf, yf, config.platoon.spacing)
     ids = [f"v{i + 1}" for i in range(n)]
     routes = []
     for i, vid in enumerate(ids):
@@ -136,8 +137,26 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
             f"SUMO could not insert {', '.join(missing)}: increase platoon.spacing or move "
             "platoon.start"
         )
-    return Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
-                   routes=routes)
+    platoon = Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
+                      routes=routes)
+    for vid in cleared:
+        platoon.events.append({"t": sim.time(), "l": float("nan"), "vehicle": vid,
+                               "kind": "cleared", "detail": "removed to make room for the platoon"})
+    return platoon
+
+
+def clear_insertion_area(sim: Simulation, x: np.ndarray, y: np.ndarray, spacing: float):
+    """Remove background vehicles standing where the platoon is about to be inserted (within
+    half a spacing, and at least 10 m, of a planned front bumper); returns their ids."""
+    present = sorted(sim.present())
+    if not present:
+        return []
+    fx, fy, _ = sim.front_poses(present)
+    near = np.min(np.hypot(fx[:, None] - x[None, :], fy[:, None] - y[None, :]), axis=1)
+    gone = [v for v, d in zip(present, near) if d < max(0.5 * spacing, 10.0)]
+    for vid in gone:
+        sim.remove(vid)
+    return gone
 
 
 def start_simulation(config: Config) -> Simulation:
@@ -275,6 +294,11 @@ def run(config: Config, progress: bool = True) -> Results:
     sim = start_simulation(config)
     message, complete, steps = "", False, 0
     try:
+        if config.traffic:
+            edges = [e.getID() for e in read_network(config.road.net).getEdges()
+                     if e.allows("passenger")]
+            horizon = config.simulation.max_time or 3600.0
+            add_traffic(sim, config, edges, sim.time() + horizon)
         if config.platoon.source == "insert":
             sim.run_until(config.platoon.depart)
             platoon = insert_platoon(sim, config, path, plan_)

@@ -1,6 +1,7 @@
 """The events table of a run: ``t, l, vehicle, kind, detail``.
 
-Kinds: ``cut_in`` and ``collision`` (logged during the run), ``member_left`` (a platoon
+Kinds: ``cut_in`` and ``collision`` (logged during the run), ``cleared`` (a background
+vehicle removed to make room for the platoon's insertion), ``member_left`` (a platoon
 vehicle SUMO lost), and from the logged columns: ``v2v_fallback`` (an LFP follower without a
 message for its arc length), ``sensing_fallback`` (an FF follower not seeing its
 predecessor), ``lane_departure`` (|e_lat| beyond half the lane width minus half the vehicle

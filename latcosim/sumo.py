@@ -219,6 +219,25 @@ class Simulation:
         x, y = v.getPosition(vehicle_id)
         return x, y, v.getAngle(vehicle_id), v.getLength(vehicle_id), v.getWidth(vehicle_id)
 
+    def add_background(self, vehicle_id: str, edges: list[str], depart: float, lane: str,
+                       type_id: str) -> bool:
+        """Schedule a background vehicle; with two edges ``[from, to]`` a route is searched.
+        Returns false if SUMO finds no route."""
+        if len(edges) == 2 and edges[0] != edges[1]:
+            found = self._simulation.findRoute(edges[0], edges[1], vType=type_id)
+            edges = list(found.edges)
+            if not edges:
+                return False
+        self._sumo.route.add(f"{vehicle_id}_route", edges)
+        self._vehicle.add(vehicle_id, f"{vehicle_id}_route", typeID=type_id, depart=repr(depart),
+                          departLane=lane, departSpeed="max")
+        return True
+
+    def add_traffic_type(self, type_id: str, speed_factor: float) -> None:
+        """A passenger-car type for background traffic with SUMO's default driver model."""
+        self._sumo.vehicletype.copy("DEFAULT_VEHTYPE", type_id)
+        self._sumo.vehicletype.setSpeedFactor(type_id, speed_factor)
+
     def remove(self, vehicle_id: str) -> None:
         """Take a vehicle out of the simulation."""
         self._vehicle.remove(vehicle_id)

@@ -19,6 +19,28 @@ SENSING_LOOKAHEAD = 250.0
 """How far ahead [m] SUMO is asked for a follower's leader when checking occlusion."""
 
 
+def add_traffic(sim: Simulation, config: Config, net_edges: list[str], horizon: float) -> int:
+    """Schedule the background flows of ``config.traffic`` (Poisson departures, seeded);
+    returns the number of vehicles. Random trips pick origin and destination edges among
+    ``net_edges`` and let SUMO find the route."""
+    rng = np.random.default_rng(config.simulation.seed + 104729)
+    count = 0
+    for k, flow in enumerate(config.traffic):
+        type_id = f"latcosim_traffic_{k}"
+        sim.add_traffic_type(type_id, flow.speed_factor)
+        end = flow.end or horizon
+        t = flow.begin + rng.exponential(3600.0 / flow.vehicles_per_hour)
+        while t < end:
+            if flow.route:
+                edges = list(flow.route)
+            else:
+                edges = list(rng.choice(net_edges, size=2, replace=False))
+            if sim.add_background(f"traffic_{k}_{count}", edges, t, flow.lane, type_id):
+                count += 1
+            t += rng.exponential(3600.0 / flow.vehicles_per_hour)
+    return count
+
+
 class Surroundings:
     """Per-step checks of the platoon's surroundings, with an event log."""
 

@@ -92,3 +92,19 @@ def test_bad_mixed_traffic_input_is_one_line_exit_2(override, needle, tmp_path):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "Traceback" not in result.stderr
     assert needle in lines[0]
+
+
+def test_background_flows_and_random_trips_added_by_latcosim():
+    """[[traffic]] on a plain network: a Poisson flow on the main line and random trips;
+    the platoon is inserted among them (vehicles in its way are cleared and logged)."""
+    main = [f"main_{i}" for i in range(1, 29)]
+    config = paper_config(
+        "highway_lfp", "platoon.vehicles=3", "platoon.depart=40.0",
+        f"traffic=[{{route={main!r}, vehicles_per_hour=1500.0, lane='random'}}, "
+        "{vehicles_per_hour=300.0}]".replace("'", '"'))
+    result = cosim.run(config, progress=False)
+    assert result.complete, result.meta["message"]
+    assert result.meta["string_stable"]["e_lat"] is True
+    assert result.summary["min_lateral_clearance"].notna().any()
+    background = result.meta["config"]["traffic"]
+    assert len(background) == 2 and background[0]["vehicles_per_hour"] == 1500.0
