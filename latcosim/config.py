@@ -233,6 +233,8 @@ class CutIn:
     ----------
     time : float
         When the manoeuvre starts [s].
+    at : float or None
+        Alternatively, start when the gap's follower reaches this arc length [m].
     behind : int
         The gap behind platoon member ``behind`` (1 = leader) is cut into.
     vehicle : str
@@ -246,6 +248,7 @@ class CutIn:
     behind: int = 1
     vehicle: str = ""
     duration: float = 3.0
+    at: float | None = None
 
     def __post_init__(self):
         if self.time < 0.0 or self.duration <= 0.0:

@@ -37,7 +37,7 @@ from latcosim import __version__, vehicle
 from latcosim.channel import Information
 from latcosim.config import Config, to_dict
 from latcosim.events import counts as event_counts
-from latcosim.events import events_table
+from latcosim.events import events_table, fallback_time
 from latcosim.exceptions import LatcosimError
 from latcosim.metrics import on_arc_length_grid, string_stable, summarise
 from latcosim.network import read_network, route_polyline
@@ -339,6 +339,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     surroundings = Surroundings(config, platoon.ids)
     surroundings.events = platoon.events
     surroundings.min_clearance = platoon.clearance
+    watch = bool(config.traffic or config.road.sumocfg)
     max_time = config.simulation.max_time or (
         (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
     bar = _progress_bar(progress, plan_)
@@ -391,6 +392,8 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
             surroundings.step(sim, t, platoon.l)
             if steps % 10 == 0:
                 surroundings.clearance(sim, p.width, p.length)
+                if watch:
+                    surroundings.watch_gaps(sim, t, platoon.l)
                 lost = np.array([lane == "" for lane in sim.lanes(ids)])
                 platoon.off_lane += lost
                 # Off SUMO's lanes for a whole second: off the road.
@@ -518,6 +521,7 @@ def assemble(config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
         "off_road_rule": "|e_lat| > simulation.off_road_distance, or off SUMO's lanes for 1 s",
         "route_repairs": platoon.route_repairs,
         "events": event_counts(events),
+        "fallback_time_s": fallback_time(trajectory, config.simulation.step),
         "off_lane_checks": {v: int(n) for v, n in zip(platoon.ids, platoon.off_lane) if n},
     }
     if recorder.steps == 0:

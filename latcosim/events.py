@@ -63,3 +63,20 @@ def events_table(logged: list[dict], trajectory: pd.DataFrame, lane_width: float
 def counts(table: pd.DataFrame) -> dict[str, int]:
     """Events per kind."""
     return {str(k): int(v) for k, v in table["kind"].value_counts().sort_index().items()}
+
+
+def fallback_time(trajectory: pd.DataFrame, step: float) -> dict[str, dict[str, float]]:
+    """Seconds each follower spent in V2V or sensing fallback (after its first valid datum)."""
+    out: dict[str, dict[str, float]] = {}
+    for column, kind in (("v2v_valid", "v2v_fallback"), ("sensing_valid", "sensing_fallback")):
+        if column not in trajectory:
+            continue
+        for vehicle, log in trajectory[trajectory["index"] > 1].groupby("vehicle", sort=False):
+            log = log[log["l"].notna()]
+            valid = log[column].to_numpy(dtype=bool)
+            started = np.flatnonzero(valid)
+            if len(started):
+                seconds = float(np.sum(~valid[started[0]:]) * step)
+                if seconds > 0.0:
+                    out.setdefault(kind, {})[str(vehicle)] = round(seconds, 3)
+    return out

@@ -48,7 +48,8 @@ class Surroundings:
         self.config = config
         self.ids = ids
         self.events: list[dict] = []
-        self.pending = sorted(config.cut_ins, key=lambda c: c.time)
+        self.pending = list(config.cut_ins)
+        self.ahead_of: dict[str, str] = {}
         self.removals = sorted(config.removals, key=lambda r: r.time)
         self.min_clearance: dict[str, float] = {}
         self.original = list(ids)
@@ -103,8 +104,12 @@ class Surroundings:
                 if vid in members:
                     self.log(t, float(l[self.ids.index(vid)]), vid, "collision",
                              f"{collider} hit {victim}")
-        while self.pending and t >= self.pending[0].time - 1e-9:
-            self._cut_in(sim, t, l, self.pending.pop(0))
+        for cut in list(self.pending):
+            due = (t >= cut.time - 1e-9 if cut.at is None else
+                   cut.behind < len(self.ids) and l[cut.behind] >= cut.at)
+            if due:
+                self.pending.remove(cut)
+                self._cut_in(sim, t, l, cut)
         while self.removals and t >= self.removals[0].time - 1e-9:
             removal = self.removals.pop(0)
             if removal.member > len(self.original):
@@ -113,6 +118,17 @@ class Surroundings:
             vid = self.original[removal.member - 1]
             if vid in sim.present():
                 sim.remove(vid)
+
+    def watch_gaps(self, sim: Simulation, t: float, l: np.ndarray) -> None:
+        """Log a ``cut_in`` when a vehicle from the traffic becomes a follower's leader."""
+        members = set(self.ids)
+        leaders = sim.leaders(self.ids[1:], SENSING_LOOKAHEAD)
+        for k, (follower, lead) in enumerate(zip(self.ids[1:], leaders), start=1):
+            before = self.ahead_of.get(follower, "")
+            if lead and lead not in members and lead != before and not lead.startswith("cut_in"):
+                self.log(t, float(l[k]), follower, "cut_in",
+                         f"{lead} from the traffic, ahead of {follower} (behind {self.ids[k - 1]})")
+            self.ahead_of[follower] = lead
 
     def _cut_in(self, sim: Simulation, t: float, l: np.ndarray, cut) -> None:
         if cut.behind >= len(self.ids):

@@ -40,7 +40,7 @@ def test_cut_in_is_recorded_and_the_run_goes_on(cut_in_runs, strategy):
     result = cut_in_runs[strategy]
     assert result.complete, result.meta["message"]
     events = result.events
-    cut = events[events["kind"] == "cut_in"]
+    cut = events[(events["kind"] == "cut_in") & events["detail"].str.contains("into the gap")]
     assert len(cut) == 1 and cut["vehicle"].iloc[0] == "v3"
     assert cut["t"].iloc[0] == pytest.approx(75.0, abs=0.02)
     if strategy == "ff":
@@ -51,6 +51,15 @@ def test_cut_in_is_recorded_and_the_run_goes_on(cut_in_runs, strategy):
         # V2V still hears the platoon predecessor: no fallback for v3 after the cut-in.
         assert not ((events["kind"] == "v2v_fallback") & (events["vehicle"] == "v3")).any()
     assert np.isfinite(result.summary["l2_e_lat"]).all()
+
+
+def test_cut_in_at_an_arc_length():
+    result = cosim.run(paper_config("highway_lfp", "platoon.vehicles=3",
+                                    "cut_ins=[{at=1000.0, behind=1}]"), progress=False)
+    assert result.complete, result.meta["message"]
+    cut = result.events[result.events["kind"] == "cut_in"]
+    assert len(cut) == 1 and cut["l"].iloc[0] == pytest.approx(1000.0, abs=1.0)
+    assert cut["vehicle"].iloc[0] == "v2"
 
 
 def test_a_removed_member_is_recorded_and_the_chain_closes():
