@@ -26,8 +26,6 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 
@@ -39,58 +37,19 @@ from latcosim.config import Config, to_dict
 from latcosim.events import counts as event_counts
 from latcosim.events import events_table, fallback_time
 from latcosim.exceptions import LatcosimError
+from latcosim.formation import adopt_platoon, adopted_state, insert_platoon, start_simulation
 from latcosim.metrics import on_arc_length_grid, string_stable, summarise
 from latcosim.network import read_network, route_polyline
 from latcosim.path import DesiredPath, read_polyline, wrap_angle
-from latcosim.platoon import Plan, laps_needed, plan, plan_from, vehicle_route
+from latcosim.platoon import Plan, Platoon, plan
 from latcosim.recorder import Recorder
 from latcosim.results import Results
+from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
 from latcosim.sumo import Simulation, VehicleLost
 from latcosim.surroundings import Surroundings, add_traffic
 from latcosim.tracking import error_rates
 
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
-TYPE_ID = "latcosim_platoon"
-
-
-@dataclass
-class Platoon:
-    """The platoon's vehicles in SUMO and their model state (arrays, leader first)."""
-
-    ids: list[str]
-    state: np.ndarray
-    l: np.ndarray
-    off_road: np.ndarray
-    routes: list[tuple[str, ...]] = field(default_factory=list)
-    events: list[dict] = field(default_factory=list)
-    indices: list[int] = field(default_factory=list)
-    route_repairs: int = 0
-    off_lane: np.ndarray | None = None
-    _lost_run: np.ndarray | None = None
-    rows: list[int] = field(default_factory=list)
-    left: list[str] = field(default_factory=list)
-    clearance: dict[str, float] = field(default_factory=dict)
-
-    def __post_init__(self):
-        self.rows = list(range(len(self.ids)))
-        self.off_lane = np.zeros(len(self.ids), dtype=int)
-        self._lost_run = np.zeros(len(self.ids), dtype=int)
-
-    def remove(self, k: int) -> None:
-        """Drop member ``k`` (index in the current platoon) from every array."""
-        del self.ids[k], self.rows[k], self.routes[k]
-        if self.indices:
-            del self.indices[k]
-        self.state = np.delete(self.state, k, axis=0)
-        self.l = np.delete(self.l, k)
-        self.off_road = np.delete(self.off_road, k)
-        self.off_lane = np.delete(self.off_lane, k)
-        self._lost_run = np.delete(self._lost_run, k)
-
-    def off_lane_run(self, lost: np.ndarray) -> np.ndarray:
-        """Consecutive lane checks each vehicle has been off SUMO's lanes."""
-        self._lost_run = np.where(lost, self._lost_run + 1, 0)
-        return self._lost_run
 
 
 def build_path(config: Config) -> DesiredPath:
@@ -108,177 +67,6 @@ def build_path(config: Config) -> DesiredPath:
     path.lane_width = float(np.median([lane.getWidth() for e in road.route
                                        for lane in net.getEdge(e).getLanes()]))
     return path
-
-
-def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan) -> Platoon:
-    """Add the platoon to SUMO at its planned places and initialise the model state."""
-    p, n = config.vehicle, config.platoon.vehicles
-    if TYPE_ID not in sim.vehicle_types():
-        sim.add_vehicle_type(TYPE_ID, p.length, p.width, config.platoon.speed,
-                             config.simulation.sigma, config.simulation.vehicle_class)
-    start = path.at(plan_.l0)
-    state = np.zeros((n, 5))
-    state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = start.x, start.y, start.heading
-    xf, yf = vehicle.front_bumper(state, p)
-    laps = laps_needed(plan_, path.length) if plan_.closed else 0
-    cleared = clear_insertion_area(sim, xf, yf, config.platoon.spacing)
-    ids = [f"v{i + 1}" for i in range(n)]
-    routes = []
-    for i, vid in enumerate(ids):
-        place = sim.road_position(xf[i], yf[i])
-        edges = vehicle_route(config.road.route, place.edge, plan_.closed, laps)
-        routes.append(tuple(edges))
-        sim.add_vehicle(vid, edges[:ROUTE_HORIZON], TYPE_ID, place.lane, place.pos,
-                        config.platoon.speed)
-    sim.step()
-    missing = [v for v in ids if v not in sim.present()]
-    if missing:
-        raise LatcosimError(
-            f"SUMO could not insert {', '.join(missing)}: increase platoon.spacing or move "
-            "platoon.start"
-        )
-    platoon = Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
-                      routes=routes)
-    for vid in cleared:
-        platoon.events.append({"t": sim.time(), "l": float("nan"), "vehicle": vid,
-                               "kind": "cleared", "detail": "removed to make room for the platoon"})
-    return platoon
-
-
-def clear_insertion_area(sim: Simulation, x: np.ndarray, y: np.ndarray, spacing: float):
-    """Remove background vehicles standing where the platoon is about to be inserted (within
-    half a spacing, and at least 10 m, of a planned front bumper); returns their ids."""
-    present = sorted(sim.present())
-    if not present:
-        return []
-    fx, fy, _ = sim.front_poses(present)
-    near = np.min(np.hypot(fx[:, None] - x[None, :], fy[:, None] - y[None, :]), axis=1)
-    gone = [v for v, d in zip(present, near) if d < max(0.5 * spacing, 10.0)]
-    for vid in gone:
-        sim.remove(vid)
-    return gone
-
-
-def start_simulation(config: Config) -> Simulation:
-    """Start SUMO for ``config`` (its .sumocfg if any); an inserted platoon with a car-following
-    model other than Krauss gets its vehicle type from an additional file."""
-    s, road = config.simulation, config.road
-    extra = list(s.sumo_options)
-    if config.platoon.source == "insert" and config.platoon.car_following != "Krauss":
-        files = additional_files(road.sumocfg) + [platoon_type_file(config)]
-        extra += ["--additional-files", ",".join(files)]
-    return Simulation(road.net, s.step, s.seed, s.lateral_resolution,
-                      sumocfg=road.sumocfg or None, gui=s.gui, extra=extra)
-
-
-def platoon_type_file(config: Config) -> str:
-    """A SUMO additional file defining the platoon's vehicle type (its car-following model,
-    time gap, size, speed and class); returns its path (in a temporary folder)."""
-    import tempfile
-
-    p, pc = config.vehicle, config.platoon
-    folder = Path(tempfile.mkdtemp(prefix="latcosim_"))
-    file = folder / "platoon_type.add.xml"
-    file.write_text(
-        f'<additional>\n    <vType id="{TYPE_ID}" carFollowModel="{pc.car_following}" '
-        f'tau="{pc.time_gap}" length="{p.length}" width="{p.width}" maxSpeed="{pc.speed}" '
-        f'sigma="{config.simulation.sigma}" vClass="{config.simulation.vehicle_class}"/>\n'
-        '</additional>\n')
-    return str(file)
-
-
-def additional_files(sumocfg: str) -> list[str]:
-    """The additional files a .sumocfg names (absolute), so that ours can be added to them."""
-    if not sumocfg:
-        return []
-    from xml.etree import ElementTree
-
-    node = ElementTree.parse(sumocfg).getroot().find(".//additional-files")
-    if node is None or not node.get("value"):
-        return []
-    base = Path(sumocfg).parent
-    return [str((base / f.strip()).resolve()) for f in node.get("value").split(",") if f.strip()]
-
-
-def wait_for_platoon(sim: Simulation, config: Config) -> list[str]:
-    """Run the scenario until the platoon's vehicles are all on the road; their ids in
-    departure order (leader first)."""
-    pc, limit = config.platoon, config.simulation.max_time or 3600.0
-    if pc.source == "type" and pc.vehicle_type not in sim.vehicle_types():
-        known = ", ".join(sorted(t for t in sim.vehicle_types() if not t.startswith("DEFAULT")))
-        raise LatcosimError(f"vehicle type '{pc.vehicle_type}' is not in the scenario "
-                            f"(types: {known or 'none'}): fix platoon.vehicle_type")
-    chosen: list[str] = list(pc.ids)
-    while True:
-        present = sim.present()
-        if pc.source == "type":
-            for vid in sim.departed():
-                if len(chosen) < pc.vehicles and sim.type_of(vid) == pc.vehicle_type:
-                    chosen.append(vid)
-        if len(chosen) == pc.vehicles and all(v in present for v in chosen):
-            return chosen
-        gone = [v for v in chosen if v not in present and v in sim.arrived_so_far]
-        if gone:
-            raise LatcosimError(f"platoon vehicle {gone[0]} left the scenario before the "
-                                "whole platoon was on the road")
-        if sim.time() > limit:
-            raise LatcosimError(
-                f"only {len([v for v in chosen if v in present])} of {pc.vehicles} platoon "
-                f"vehicles were on the road by t = {limit:.0f} s: check platoon.vehicle_type "
-                "/ platoon.ids and the demand, or raise simulation.max_time")
-        sim.step()
-
-
-def one_lap(route: list[str]) -> list[str]:
-    """A route that repeats a lap (``A B C A B C A``) reduced to the lap (``A B C``), so the
-    desired path is the circuit; other routes unchanged."""
-    for period in range(1, len(route) // 2 + 1):
-        if all(route[i] == route[i + period] for i in range(len(route) - period)):
-            return route[:period]
-    return route
-
-
-def adopt_platoon(sim: Simulation, config: Config) -> tuple[Config, list[str]]:
-    """The desired path of adopted vehicles: the leader's route from the last vehicle's
-    edge, on the last vehicle's lane. Returns the config with that route and the ids."""
-    ids = wait_for_platoon(sim, config)
-    leader_route = list(sim.routes([ids[0]])[0])
-    last_edge = sim.route_ahead(ids[-1])[0]
-    if last_edge not in leader_route:
-        raise LatcosimError(f"platoon vehicle {ids[-1]} is on '{last_edge}', not on the "
-                            f"leader's route: the platoon must share one route")
-    route = one_lap(leader_route[leader_route.index(last_edge):])
-    for vid in ids:
-        if sim.route_ahead(vid)[0] not in route:
-            raise LatcosimError(f"platoon vehicle {vid} is off the leader's route")
-    road = replace(config.road, route=tuple(route), lane=sim.lane_index(ids[-1]))
-    return replace(config, road=road), ids
-
-
-def adopted_state(sim: Simulation, config: Config, path: DesiredPath,
-                  ids: list[str]) -> tuple[Platoon, Plan]:
-    """Model state of adopted vehicles (leader first: departure or ``platoon.ids`` order)
-    from their SUMO poses; on a circuit the arc lengths are unwrapped to decrease."""
-    p = config.vehicle
-    xf, yf, angle = sim.front_poses(ids)
-    psi = np.unwrap(vehicle.yaw_from_sumo(angle))
-    x, y = vehicle.centre_of_gravity(xf, yf, psi, p)
-    l0 = path.locate(x, y)
-    for i in range(1, len(l0)):
-        if path.closed:
-            while l0[i] >= l0[i - 1]:
-                l0[i] -= path.length
-        elif l0[i] >= l0[i - 1]:
-            raise LatcosimError(f"platoon vehicle {ids[i]} is not behind {ids[i - 1]} on the "
-                                "route: list platoon.ids leader first")
-    state = np.zeros((len(ids), 5))
-    state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = x, y, psi
-    sim.take_over(ids)
-    routes = [tuple(sim.route_ahead(v)) for v in ids]
-    for vid, own in zip(ids, routes):
-        sim.restore_route(vid, list(own[:ROUTE_HORIZON]))
-    return (Platoon(ids=list(ids), state=state, l=l0, off_road=np.zeros(len(ids), bool),
-                    routes=routes), plan_from(path, l0, p.length))
 
 
 def run(config: Config, progress: bool = True) -> Results:
@@ -432,39 +220,6 @@ def leave(sim: Simulation, platoon: Platoon, controller, lost: VehicleLost, t: f
     if not platoon.ids:
         raise lost
     return previous
-
-
-ROUTE_CHECK_STEPS = 10
-"""Every this many steps (0.1 s at the default step) the SUMO routes are checked."""
-
-ROUTE_HORIZON = 4
-"""Edges of its planned route a platoon vehicle carries in SUMO at a time. moveToXY matches
-poses to the vehicle's route (keepRoute bit 0), and its cost grows with the route's length:
-a short moving horizon keeps the cost flat, and a route that repeats a lap never holds an
-edge twice, so SUMO cannot jump back to an earlier pass."""
-
-
-def keep_routes(sim: Simulation, platoon: Platoon) -> None:
-    """Move each vehicle's SUMO route along its planned route (``ROUTE_HORIZON`` edges from
-    the current one), and give the planned route back where SUMO replaced it."""
-    if not platoon.indices:
-        platoon.indices = [0] * len(platoon.ids)
-    for k, (vid, now) in enumerate(zip(platoon.ids, sim.routes(platoon.ids))):
-        own, base = platoon.routes[k], platoon.indices[k]
-        ahead = now[max(sim.route_index(vid), 0):]
-        if not ahead:
-            continue
-        later = [i for i in range(base, len(own)) if own[i] == ahead[0]]
-        if not later:
-            continue
-        position = later[0]
-        planned = own[position:position + ROUTE_HORIZON]
-        if ahead == planned[:len(ahead)] and position == base:
-            continue
-        if ahead != planned[:len(ahead)]:
-            platoon.route_repairs += 1
-        if sim.restore_route(vid, list(planned)):
-            platoon.indices[k] = position
 
 
 def _finished(plan_: Plan, l: np.ndarray) -> bool:

@@ -11,7 +11,7 @@ vehicle's position when the leader nears the route's end.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -104,3 +104,43 @@ def plan_from(path: DesiredPath, l0: np.ndarray, vehicle_length: float) -> Plan:
             f"the platoon's route ahead ({path.length - l0[0]:.0f} m) is too short for a "
             "measurement window: the platoon spans it already")
     return Plan(l0=l0, window=(float(l0[0]) + 1.0, float(end)), finish=finish, closed=False)
+
+
+@dataclass
+class Platoon:
+    """The platoon's vehicles in SUMO and their model state (arrays, leader first)."""
+
+    ids: list[str]
+    state: np.ndarray
+    l: np.ndarray
+    off_road: np.ndarray
+    routes: list[tuple[str, ...]] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    indices: list[int] = field(default_factory=list)
+    route_repairs: int = 0
+    off_lane: np.ndarray | None = None
+    _lost_run: np.ndarray | None = None
+    rows: list[int] = field(default_factory=list)
+    left: list[str] = field(default_factory=list)
+    clearance: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.rows = list(range(len(self.ids)))
+        self.off_lane = np.zeros(len(self.ids), dtype=int)
+        self._lost_run = np.zeros(len(self.ids), dtype=int)
+
+    def remove(self, k: int) -> None:
+        """Drop member ``k`` (index in the current platoon) from every array."""
+        del self.ids[k], self.rows[k], self.routes[k]
+        if self.indices:
+            del self.indices[k]
+        self.state = np.delete(self.state, k, axis=0)
+        self.l = np.delete(self.l, k)
+        self.off_road = np.delete(self.off_road, k)
+        self.off_lane = np.delete(self.off_lane, k)
+        self._lost_run = np.delete(self._lost_run, k)
+
+    def off_lane_run(self, lost: np.ndarray) -> np.ndarray:
+        """Consecutive lane checks each vehicle has been off SUMO's lanes."""
+        self._lost_run = np.where(lost, self._lost_run + 1, 0)
+        return self._lost_run

@@ -1,0 +1,39 @@
+"""The platoon's SUMO routes: a short moving horizon of each vehicle's planned route."""
+
+from __future__ import annotations
+
+from latcosim.platoon import Platoon
+from latcosim.sumo import Simulation
+
+ROUTE_CHECK_STEPS = 10
+"""Every this many steps (0.1 s at the default step) the SUMO routes are checked."""
+
+
+ROUTE_HORIZON = 4
+"""Edges of its planned route a platoon vehicle carries in SUMO at a time. moveToXY matches
+poses to the vehicle's route (keepRoute bit 0), and its cost grows with the route's length:
+a short moving horizon keeps the cost flat, and a route that repeats a lap never holds an
+edge twice, so SUMO cannot jump back to an earlier pass."""
+
+
+def keep_routes(sim: Simulation, platoon: Platoon) -> None:
+    """Move each vehicle's SUMO route along its planned route (``ROUTE_HORIZON`` edges from
+    the current one), and give the planned route back where SUMO replaced it."""
+    if not platoon.indices:
+        platoon.indices = [0] * len(platoon.ids)
+    for k, (vid, now) in enumerate(zip(platoon.ids, sim.routes(platoon.ids))):
+        own, base = platoon.routes[k], platoon.indices[k]
+        ahead = now[max(sim.route_index(vid), 0):]
+        if not ahead:
+            continue
+        later = [i for i in range(base, len(own)) if own[i] == ahead[0]]
+        if not later:
+            continue
+        position = later[0]
+        planned = own[position:position + ROUTE_HORIZON]
+        if ahead == planned[:len(ahead)] and position == base:
+            continue
+        if ahead != planned[:len(ahead)]:
+            platoon.route_repairs += 1
+        if sim.restore_route(vid, list(planned)):
+            platoon.indices[k] = position
