@@ -124,7 +124,7 @@ def loop(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan, platoo
     controller = make_controller(config.controller, p, config.platoon.vehicles,
                                  config.platoon.spacing,
                                  Information(config.v2v, config.sensing, config.simulation.seed))
-    surroundings = Surroundings(config, platoon.ids)
+    surroundings = Surroundings(config, platoon.ids, path)
     surroundings.events = platoon.events
     surroundings.min_clearance = platoon.clearance
     watch = bool(config.traffic or config.road.sumocfg)

@@ -44,8 +44,9 @@ def add_traffic(sim: Simulation, config: Config, net_edges: list[str], horizon: 
 class Surroundings:
     """Per-step checks of the platoon's surroundings, with an event log."""
 
-    def __init__(self, config: Config, ids: list[str]):
+    def __init__(self, config: Config, ids: list[str], path=None):
         self.config = config
+        self.path = path
         self.ids = ids
         self.events: list[dict] = []
         self.pending = list(config.cut_ins)
@@ -135,22 +136,28 @@ class Surroundings:
             raise LatcosimError(f"cut_ins.behind = {cut.behind}: the platoon has no member "
                                 f"behind vehicle {cut.behind} (it has {len(self.ids)})")
         ahead, follower = self.ids[cut.behind - 1], self.ids[cut.behind]
-        edge, lane, pos = sim.lane_position(follower)
-        _, _, ahead_pos = sim.lane_position(ahead)
+        _, lane, _ = sim.lane_position(follower)
+        # The middle of the gap, found on the desired path (the gap may span edges).
+        middle = self.path.at(0.5 * (l[cut.behind - 1] + l[cut.behind]))
+        place = sim.road_position(float(middle.x), float(middle.y))
+        edge, pos = place.edge, place.pos
         if cut.vehicle:
             if cut.vehicle not in sim.present():
                 raise LatcosimError(f"cut-in vehicle '{cut.vehicle}' is not in the scenario at "
                                     f"t = {t:.1f} s: fix cut_ins.vehicle or cut_ins.time")
             name, edges = cut.vehicle, None
         else:
-            name, edges = f"cut_in_{len(self.events)}", sim.route_ahead(follower)
+            route = sim.route_ahead(follower)
+            if edge not in route:
+                raise LatcosimError(f"the gap behind {ahead} is on '{edge}', off the platoon's "
+                                    f"route at t = {t:.1f} s: move the cut-in")
+            name, edges = f"cut_in_{len(self.events)}", route[route.index(edge):]
         lanes = sim.lane_count(edge)
         side = lane + 1 if lane + 1 < lanes else lane - 1
         if edges is not None and side < 0:
             raise LatcosimError(f"no lane beside the platoon on '{edge}' for a cut-in at "
                                 f"t = {t:.1f} s: move the cut-in to a multi-lane road")
-        gap_middle = pos + max(ahead_pos - pos, 0.0) / 2.0 if ahead_pos > pos else pos + 5.0
         speed = float(sim.speeds([follower])[0])
-        sim.cut_in(name, edges, side, gap_middle, speed, lane, cut.duration)
+        sim.cut_in(name, edges, side, pos, speed, lane, cut.duration)
         self.log(t, float(l[cut.behind]), follower, "cut_in",
                  f"{name} into the gap between {ahead} and {follower}")
