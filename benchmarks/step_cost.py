@@ -4,8 +4,9 @@ Runs the paper's 12-vehicle LFP scenario (``experiments/paper_lfp_12.toml``) thr
 process, one after the other, on the same machine:
 
 1. ``latcosim``: the full co-simulation loop (reads, errors, controllers, dynamics, writes);
-2. ``sumo_coupled``: plain SUMO with the same reads (speeds, lanes) and the same pose writes
-   (``moveToXY`` of the poses latcosim produced in run 1), but no latcosim computation;
+2. ``sumo_coupled``: plain SUMO with the same reads (speeds, lanes, routes) and the same pose
+   writes (``moveToXY`` of the poses latcosim produced in run 1, matched to the route) and
+   route-horizon updates, but no latcosim computation;
 3. ``sumo_step``: plain SUMO stepping the same vehicles, no reads or writes.
 
 Prints microseconds per step and the ratios, and writes them as JSON
@@ -28,6 +29,7 @@ from latcosim import config as configuration
 from latcosim import cosim, vehicle
 from latcosim.platoon import plan
 from latcosim.recorder import Recorder
+from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
 from latcosim.sumo import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,17 +58,22 @@ def run_sumo(config, path, plan_, poses, coupled: bool):
     x, y, angle = poses
     sim = _start(config)
     try:
-        ids = cosim.insert_platoon(sim, config, path, plan_).ids
+        platoon = cosim.insert_platoon(sim, config, path, plan_)
+        ids = platoon.ids
         steps = len(x)
         start = time.perf_counter()
         for k in range(steps):
             if coupled:
                 sim.execute_move()
                 sim.speeds(ids)
-                if k % 10 == 0:
-                    sim.lanes(ids)
-                sim.move(ids, x[k], y[k], angle[k])
+                sim.move(ids, x[k], y[k], angle[k], on_route=True)
             sim.step()
+            # The route horizon is moved in both runs (plain SUMO needs it, or the vehicles
+            # would arrive at the end of their 4-edge routes).
+            if (k + 1) % ROUTE_CHECK_STEPS == 0:
+                if coupled:
+                    sim.lanes(ids)
+                keep_routes(sim, platoon)
         return time.perf_counter() - start
     finally:
         sim.close()
