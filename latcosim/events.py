@@ -37,9 +37,9 @@ def derived_events(trajectory: pd.DataFrame, lane_width: float, vehicle_width: f
                 valid = log[column].to_numpy(dtype=bool)
                 started = np.flatnonzero(valid)
                 # Before the first message the follower has never heard its predecessor: that
-                # start-up wait is not a fallback of the channel.
+                # start-up wait is not a fallback of the channel, unless nothing ever arrives.
                 checks[kind] = ~valid & (np.arange(len(valid)) > (started[0] if len(started)
-                                                                    else len(valid)))
+                                                                    else -1))
         for kind, mask in checks.items():
             for a, b in intervals(mask):
                 detail = f"until t = {t[b]:.2f} s, l = {l[b]:.1f} m ({t[b] - t[a]:.2f} s)"
@@ -75,8 +75,7 @@ def fallback_time(trajectory: pd.DataFrame, step: float) -> dict[str, dict[str, 
             log = log[log["l"].notna()]
             valid = log[column].to_numpy(dtype=bool)
             started = np.flatnonzero(valid)
-            if len(started):
-                seconds = float(np.sum(~valid[started[0]:]) * step)
-                if seconds > 0.0:
-                    out.setdefault(kind, {})[str(vehicle)] = round(seconds, 3)
+            seconds = float(np.sum(~valid[started[0] if len(started) else 0:]) * step)
+            if seconds > 0.0:
+                out.setdefault(kind, {})[str(vehicle)] = round(seconds, 3)
     return out

@@ -174,12 +174,13 @@ class Simulation:
         get = self._vehicle.getRoute
         return [tuple(get(i)) for i in ids]
 
-    def leaders(self, ids: list[str], distance: float) -> list[str]:
-        """Id of the vehicle ahead of each (within ``distance`` [m] on its route; '' if none)."""
+    def leaders(self, ids: list[str], distance: float) -> list[tuple[str, float]]:
+        """``(id, gap [m])`` of the vehicle ahead of each on its lanes (within ``distance``);
+        ``("", inf)`` if none."""
         out = []
         for vid in ids:
             leader = self._vehicle.getLeader(vid, distance)
-            out.append(leader[0] if leader else "")
+            out.append((leader[0], float(leader[1])) if leader else ("", float("inf")))
         return out
 
     def collisions(self) -> list[tuple[str, str]]:

@@ -93,8 +93,12 @@ class Surroundings:
         if c.range > 0.0:
             seen[1:] = np.hypot(np.diff(x), np.diff(y)) <= c.range
         if c.occlusion:
+            # Hidden only by a vehicle outside the platoon that is nearer than the predecessor.
+            members = set(self.ids)
+            distance = np.hypot(np.diff(x), np.diff(y))
             leaders = sim.leaders(self.ids[1:], SENSING_LOOKAHEAD)
-            seen[1:] &= np.array([lead in ("", pred) for lead, pred in zip(leaders, self.ids)])
+            seen[1:] &= np.array([lead in members or lead == "" or gap >= d
+                                  for (lead, gap), d in zip(leaders, distance)])
         return seen
 
     def step(self, sim: Simulation, t: float, l: np.ndarray) -> None:
@@ -123,7 +127,7 @@ class Surroundings:
     def watch_gaps(self, sim: Simulation, t: float, l: np.ndarray) -> None:
         """Log a ``cut_in`` when a vehicle from the traffic becomes a follower's leader."""
         members = set(self.ids)
-        leaders = sim.leaders(self.ids[1:], SENSING_LOOKAHEAD)
+        leaders = [lead for lead, _ in sim.leaders(self.ids[1:], SENSING_LOOKAHEAD)]
         for k, (follower, lead) in enumerate(zip(self.ids[1:], leaders), start=1):
             before = self.ahead_of.get(follower, "")
             if lead and lead not in members and lead != before and not lead.startswith("cut_in"):

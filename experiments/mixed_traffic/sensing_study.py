@@ -110,7 +110,7 @@ def run_case(case: dict, vehicles: int, keep: Path | None = None,
         wall_s=round(time.perf_counter() - wall, 1),
         message=results.meta.get("message", ""),
     )
-    per_vehicle = summary.assign(**case)
+    per_vehicle = summary.assign(**case, complete=results.complete)
     return row, per_vehicle
 
 
@@ -125,9 +125,11 @@ def plot(per_vehicle: pd.DataFrame, path: Path) -> Path:
     if len(per_vehicle):
         for (p, h), group in per_vehicle.groupby(["position_noise", "heading_noise"], sort=True):
             group = group.sort_values("index")
+            partial = "complete" in group and not bool(group["complete"].all())
             ax.plot(group["index"], group["l2_e_lat"], marker="o" if h == 0.0 else "s",
                     linestyle="-" if h == 0.0 else "--",
-                    label=f"position {p:g} m, heading {h:g} rad")
+                    label=f"position {p:g} m, heading {h:g} rad"
+                    + (" (incomplete: part of the lap)" if partial else ""))
         ax.set_xticks(sorted(per_vehicle["index"].unique()))
     ax.set_yscale("log")
     ax.set_xlabel("vehicle index (1 = leader)")

@@ -66,7 +66,7 @@ E_LAT = {
 VALID = {
     "p0": [False] * 12,  # the leader: never a fallback, whatever is logged
     "p1": [False, False, False, True, True, False, False, True, True, True, False, False],
-    "p2": [False] * 12,  # never heard its predecessor: start-up wait only
+    "p2": [False] * 12,  # never heard its predecessor: in fallback throughout
 }
 INDEX = {"p0": 1, "p1": 2, "p2": 3}
 
@@ -87,8 +87,10 @@ def expected_events(fallback_kind: str) -> set[tuple]:
     for vid, index in INDEX.items():
         departures = [abs(e) > LIMIT for e in E_LAT[vid]]
         out |= {(vid, "lane_departure", a, b) for a, b in runs_by_loop(departures)}
-        if index > 1 and any(VALID[vid]):
-            first = VALID[vid].index(True)
+        if index > 1:
+            # After the first valid datum; a follower that never gets one is in fallback
+            # throughout.
+            first = VALID[vid].index(True) if any(VALID[vid]) else -1
             fallback = [not v and k > first for k, v in enumerate(VALID[vid])]
             out |= {(vid, fallback_kind, a, b) for a, b in runs_by_loop(fallback)}
     return out
@@ -113,7 +115,7 @@ def test_derived_events_on_a_synthetic_trajectory(column, kind):
     # The hand-made expectation, spelled out.
     assert found == {("p0", "lane_departure", 1, 2), ("p0", "lane_departure", 11, 11),
                      ("p2", "lane_departure", 0, 1), ("p2", "lane_departure", 6, 6),
-                     ("p1", kind, 5, 6), ("p1", kind, 10, 11)}
+                     ("p1", kind, 5, 6), ("p1", kind, 10, 11), ("p2", kind, 0, 11)}
     assert not any(r["vehicle"] == "p0" and r["kind"] == kind for r in rows)
 
 
@@ -140,8 +142,9 @@ def test_fallback_from_the_first_step_after_a_valid_start():
     frame = trajectory()
     p1 = frame["vehicle"] == "p1"
     frame.loc[p1, "v2v_valid"] = [True] + [False] * 11
-    rows = [r for r in derived_events(frame, LANE, WIDTH) if r["kind"] == "v2v_fallback"]
-    assert len(rows) == 1 and rows[0]["vehicle"] == "p1"
+    rows = [r for r in derived_events(frame, LANE, WIDTH)
+            if r["kind"] == "v2v_fallback" and r["vehicle"] == "p1"]
+    assert len(rows) == 1
     assert rows[0]["t"] == pytest.approx(0.1)
     assert rows[0]["detail"].startswith("until t = 1.10 s")
 
@@ -193,6 +196,6 @@ def test_counts_per_kind():
     table = events_table(LOGGED, trajectory(), LANE, WIDTH)
     got = counts(table)
     assert got == {"collision": 1, "cut_in": 1, "lane_departure": 4, "member_left": 1,
-                   "v2v_fallback": 2}
+                   "v2v_fallback": 3}
     assert list(got) == sorted(got)
     assert all(type(k) is str and type(v) is int for k, v in got.items())
