@@ -56,17 +56,7 @@ def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float) -> Pl
                 f"circuit ({path.length:.0f} m): use fewer vehicles or a smaller spacing"
             )
         return Plan(l0=l0, window=(0.0, path.length), finish=path.length + margin, closed=True)
-    l0 = vehicle_length + platoon.start + offsets[::-1]
-    finish = path.length - vehicle_length - margin
-    end = finish - offsets[-1]
-    if end <= l0[0] + 10.0:
-        raise LatcosimError(
-            f"the route ({path.length:.0f} m) is too short for {n} vehicles at spacing "
-            f"{platoon.spacing} m: give a longer route or fewer vehicles"
-        )
-    # The window opens 1 m after the leader's start, so every vehicle has recorded data at
-    # its first point (the first sample is the projection of the initial pose).
-    return Plan(l0=l0, window=(float(l0[0]) + 1.0, float(end)), finish=finish, closed=False)
+    return plan_from(path, vehicle_length + platoon.start + offsets[::-1], vehicle_length)
 
 
 def vehicle_route(route: tuple[str, ...], start_edge: str, closed: bool, laps: int) -> list[str]:
@@ -101,8 +91,11 @@ def plan_from(path: DesiredPath, l0: np.ndarray, vehicle_length: float) -> Plan:
     end = finish - float(l0[0] - l0[-1])
     if end <= l0[0] + 10.0:
         raise LatcosimError(
-            f"the platoon's route ahead ({path.length - l0[0]:.0f} m) is too short for a "
-            "measurement window: the platoon spans it already")
+            f"the route ({path.length:.0f} m) is too short for {len(l0)} vehicles spread over "
+            f"{l0[0] - l0[-1]:.0f} m from l = {l0[-1]:.0f} m: give a longer route or fewer "
+            "vehicles")
+    # The window opens 1 m after the leader's start, so every vehicle has recorded data at
+    # its first point (the first sample is the projection of the initial pose).
     return Plan(l0=l0, window=(float(l0[0]) + 1.0, float(end)), finish=finish, closed=False)
 
 
