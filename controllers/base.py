@@ -67,20 +67,66 @@ class LateralController(Protocol):
         ...
 
 
-Factory = Callable[[ControllerGains, BicycleParameters, int, float, Information],
+Factory = Callable[[ControllerGains, BicycleParameters, "np.ndarray | int", float, Information],
                    LateralController]
-"""Builds a controller from gains, vehicle parameters, platoon size, spacing [m] and the
-information channels."""
+"""Builds a controller from gains, vehicle parameters, the chain (``leaders`` mask, or a
+platoon size), spacing [m] and the information channels."""
 
 
-def relink_rows(vehicles: int, leaving: int) -> tuple[int, int | None]:
-    """Which follower row to drop and which to re-locate when member ``leaving`` (leader 0)
-    of a platoon of ``vehicles`` leaves. Row ``j`` holds what follower ``j + 1`` knows of
-    vehicle ``j``: the leaving vehicle's follower inherits the leaving vehicle's row (what it
-    knew of its own predecessor), found again because that follower is farther back."""
-    remove = leaving if leaving < vehicles - 1 else leaving - 1
-    relocate = leaving - 1 if 0 < leaving < vehicles - 1 else None
-    return remove, relocate
+def leader_mask(leaders: np.ndarray | int) -> np.ndarray:
+    """The chain of vehicles a controller steers, as a bool mask over them (leader first):
+    ``True`` where a platoon begins. Each other vehicle follows the one before it. An int
+    ``n`` means one platoon of ``n`` vehicles."""
+    if isinstance(leaders, (int, np.integer)):
+        mask = np.zeros(int(leaders), dtype=bool)
+        mask[:1] = True
+        return mask
+    mask = np.asarray(leaders, dtype=bool).copy()
+    if len(mask) and not mask[0]:
+        raise ValueError("the first vehicle of a chain must lead a platoon")
+    return mask
+
+
+class Chain:
+    """Who follows whom among a controller's vehicles (several platoons one after another in
+    one array): ``followers`` are the indices of vehicles with a predecessor, in order (row
+    ``j`` of a controller's buffers belongs to follower ``followers[j]``), and
+    ``predecessors = followers - 1``."""
+
+    def __init__(self, leaders: np.ndarray | int):
+        self.leaders = leader_mask(leaders)
+        self._index()
+
+    def _index(self) -> None:
+        self.followers = np.flatnonzero(~self.leaders)
+        self.predecessors = self.followers - 1
+        self.single = bool(len(self.leaders) and self.leaders.sum() == 1)
+
+    @property
+    def rows(self) -> int:
+        """Number of followers (buffer rows)."""
+        return len(self.followers)
+
+    def leave(self, leaving: int) -> tuple[int | None, int | None]:
+        """Vehicle ``leaving`` left: its follower in the same platoon now follows its
+        predecessor, inheriting the row of what the leaving vehicle knew of that one (or, if
+        the leader left, leads). Returns ``(remove, relocate)``: the buffer row to drop (None:
+        none) and the row, numbered after the drop, whose follower is now farther back from
+        its predecessor (None: none)."""
+        row = {int(f): j for j, f in enumerate(self.followers)}
+        has_follower = leaving + 1 < len(self.leaders) and not self.leaders[leaving + 1]
+        remove = relocate = None
+        if self.leaders[leaving]:
+            if has_follower:
+                remove = row[leaving + 1]
+                self.leaders[leaving + 1] = True
+        elif has_follower:
+            remove, relocate = row[leaving + 1], row[leaving]
+        else:
+            remove = row[leaving]
+        self.leaders = np.delete(self.leaders, leaving)
+        self._index()
+        return remove, relocate
 
 
 def feedback(gains: ControllerGains, e_lat, e_heading, e_lat_rate, e_heading_rate):

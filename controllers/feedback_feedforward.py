@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import Command, Observation, feedback, feedforward, relink_rows
+from controllers.base import Chain, Command, Observation, feedback, feedforward
 from controllers.gains import ControllerGains
 from latcosim.channel import Information, Sensor
 from latcosim.sensing import RecordedPaths
@@ -23,48 +23,57 @@ from latcosim.vehicle import BicycleParameters
 
 
 class FeedbackFeedforward:
-    """FF control law for a platoon of ``vehicles`` spaced about ``spacing`` [m] apart."""
+    """FF control law for one or more platoons (``leaders``: mask of the vehicles that lead
+    one, or a platoon size) spaced about ``spacing`` [m] apart."""
 
-    def __init__(self, gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
-                 spacing: float, information: Information | None = None):
+    def __init__(self, gains: ControllerGains, parameters: BicycleParameters,
+                 leaders: np.ndarray | int, spacing: float,
+                 information: Information | None = None):
         information = information or Information()
-        self.sensor = Sensor(information.sensing, max(vehicles - 1, 0), information.seed)
+        self.chain = Chain(leaders)
+        self.sensor = Sensor(information.sensing, self.chain.rows, information.seed)
         self.gains = gains
         self.parameters = parameters
-        self.paths = RecordedPaths(max(vehicles - 1, 0), history_length=4.0 * spacing + 200.0)
+        self.paths = RecordedPaths(self.chain.rows, history_length=4.0 * spacing + 200.0)
         self._seeded = False
 
     def relink(self, leaving: int) -> None:
-        """Vehicle ``leaving`` (index in the platoon, leader 0) left: its follower now follows
-        its predecessor, reusing what the leaving vehicle had received about that one."""
-        remove, relocate = relink_rows(self.paths.history.rows + 1, leaving)
+        """Vehicle ``leaving`` (index among the vehicles) left: its follower now follows
+        its predecessor, reusing what the leaving vehicle had recorded of that one."""
+        remove, relocate = self.chain.leave(leaving)
+        if remove is None:
+            return
         self.paths.relink(remove, relocate)
         self.sensor.rows -= 1
 
     def steer(self, obs: Observation) -> Command:
-        """Leader on the desired path, followers on their recorded reference paths."""
-        g, n = self.gains, len(obs.vx)
+        """Leaders on the desired path, followers on their recorded reference paths."""
+        g, n, chain = self.gains, len(obs.vx), self.chain
         k_ff = feedforward(g, self.parameters, obs.vx)
+        lead = chain.leaders
         steer = np.empty(n)
-        steer[0] = feedback(g, obs.e_lat[0], obs.e_heading[0], obs.e_lat_rate[0],
-                            obs.e_heading_rate[0]) + k_ff[0] * obs.curvature[0]
+        steer[lead] = feedback(g, obs.e_lat[lead], obs.e_heading[lead], obs.e_lat_rate[lead],
+                               obs.e_heading_rate[lead]) + k_ff[lead] * obs.curvature[lead]
         nan = np.full(n, np.nan)
         columns = {"e_lat_ref": nan, "e_heading_ref": nan.copy(), "curvature_ref": nan.copy()}
-        if n > 1:
-            x, y, psi = obs.x[:-1], obs.y[:-1], obs.psi[:-1]
+        if chain.rows:
+            f, p = chain.followers, chain.predecessors
+            x, y, psi = obs.x[p], obs.y[p], obs.psi[p]
             if not self._seeded:
-                gap = np.hypot(x - obs.x[1:], y - obs.y[1:])
+                gap = np.hypot(x - obs.x[f], y - obs.y[f])
                 self.paths.seed_straight(x, y, psi, float(np.max(gap)) + 20.0, gap)
                 self._seeded = True
-            visible = np.ones(n - 1, bool) if obs.visible is None else obs.visible[1:]
+            visible = np.ones(chain.rows, bool) if obs.visible is None else obs.visible[f]
             self.paths.record(*self.sensor.sense(x, y, psi), visible)
-            columns["sensing_valid"] = np.concatenate(([True], visible))
-            ref = self.paths.project(obs.x[1:], obs.y[1:], obs.psi[1:])
-            rates = error_rates(ref.e_lat, ref.e_heading, ref.curvature, obs.vx[1:], obs.vy[1:],
-                                obs.r[1:])
-            steer[1:] = feedback(g, ref.e_lat, ref.e_heading, rates.e_lat, rates.e_heading) \
-                + k_ff[1:] * ref.curvature
-            columns["e_lat_ref"][1:] = ref.e_lat
-            columns["e_heading_ref"][1:] = ref.e_heading
-            columns["curvature_ref"][1:] = ref.curvature
+            sensing = np.ones(n, bool)
+            sensing[f] = visible
+            columns["sensing_valid"] = sensing
+            ref = self.paths.project(obs.x[f], obs.y[f], obs.psi[f])
+            rates = error_rates(ref.e_lat, ref.e_heading, ref.curvature, obs.vx[f], obs.vy[f],
+                                obs.r[f])
+            steer[f] = feedback(g, ref.e_lat, ref.e_heading, rates.e_lat, rates.e_heading) \
+                + k_ff[f] * ref.curvature
+            columns["e_lat_ref"][f] = ref.e_lat
+            columns["e_heading_ref"][f] = ref.e_heading
+            columns["curvature_ref"][f] = ref.curvature
         return Command(steer=steer, columns=columns)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import Command, Observation, feedback, feedforward, relink_rows
+from controllers.base import Chain, Command, Observation, feedback, feedforward
 from controllers.gains import ControllerGains
 from latcosim.channel import Channel, Information
 from latcosim.tracking import ErrorRates
@@ -22,24 +22,30 @@ from latcosim.vehicle import BicycleParameters
 
 
 class LearnFromPredecessor:
-    """LFP control law for a platoon of ``vehicles`` spaced about ``spacing`` [m] apart."""
+    """LFP control law for one or more platoons (``leaders``: mask of the vehicles that lead
+    one, or a platoon size) spaced about ``spacing`` [m] apart."""
 
-    def __init__(self, gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
-                 spacing: float, information: Information | None = None):
+    def __init__(self, gains: ControllerGains, parameters: BicycleParameters,
+                 leaders: np.ndarray | int, spacing: float,
+                 information: Information | None = None):
         information = information or Information()
+        self.chain = Chain(leaders)
+        rows = self.chain.rows
         self.channel = (None if information.v2v.ideal else
-                        Channel(information.v2v, max(vehicles - 1, 0), information.seed))
+                        Channel(information.v2v, rows, information.seed))
         self.gains = gains
         self.parameters = parameters
         self.width = len(gains.k_lp)
         names = [f"y{j}" for j in range(self.width)] + [f"dy{j}" for j in range(self.width)]
-        self.messages = MessageBuffers(max(vehicles - 1, 0), (*names, "u_l"),
+        self.messages = MessageBuffers(rows, (*names, "u_l"),
                                        history_length=4.0 * spacing + 200.0)
 
     def relink(self, leaving: int) -> None:
-        """Vehicle ``leaving`` (index in the platoon, leader 0) left: its follower now follows
+        """Vehicle ``leaving`` (index among the vehicles) left: its follower now follows
         its predecessor, reusing what the leaving vehicle had received about that one."""
-        remove, relocate = relink_rows(self.messages.history.rows + 1, leaving)
+        remove, relocate = self.chain.leave(leaving)
+        if remove is None:
+            return
         self.messages.relink(remove, relocate)
         if self.channel is not None:
             self.channel.remove_row(remove)
@@ -52,22 +58,26 @@ class LearnFromPredecessor:
         dy = rates.per_arc_length()[: self.width]
         u_l = feedforward(g, self.parameters, obs.vx) * obs.curvature
         valid = np.ones(n, dtype=bool)
-        if n > 1:
+        if self.chain.rows:
+            # One platoon: slices (views) instead of index arrays.
+            chain = self.chain
+            follower = slice(1, None) if chain.single else chain.followers
+            sender = slice(None, -1) if chain.single else chain.predecessors
             if self.channel is not None:
                 self.channel.deliver(obs.t, self.messages)
-            msg, ok = self.messages.receive(obs.l[1:])
+            msg, ok = self.messages.receive(obs.l[follower])
             learned = msg["u_l"].copy()
             for j in range(self.width):
                 learned += g.k_lp[j] * msg[f"y{j}"] + g.k_ld[j] * msg[f"dy{j}"]
-            u_l[1:] = np.where(ok, learned, u_l[1:])
-            valid[1:] = ok
-            outgoing = {"u_l": u_l[:-1]}
+            u_l[follower] = np.where(ok, learned, u_l[follower])
+            valid[follower] = ok
+            outgoing = {"u_l": u_l[sender]}
             for j in range(self.width):
-                outgoing[f"y{j}"] = y[j][:-1]
-                outgoing[f"dy{j}"] = dy[j][:-1]
+                outgoing[f"y{j}"] = y[j][sender]
+                outgoing[f"dy{j}"] = dy[j][sender]
             if self.channel is None:
-                self.messages.send(obs.l[:-1], outgoing)
+                self.messages.send(obs.l[sender], outgoing)
             else:
-                self.channel.transmit(obs.t, obs.l[:-1], outgoing)
+                self.channel.transmit(obs.t, obs.l[sender], outgoing)
         steer = feedback(g, obs.e_lat, obs.e_heading, obs.e_lat_rate, obs.e_heading_rate) + u_l
         return Command(steer=steer, columns={"u_l": u_l, "v2v_valid": valid})

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from controllers.base import Factory, LateralController
 from controllers.feedback_feedforward import FeedbackFeedforward
 from controllers.gains import ControllerGains
@@ -15,13 +17,14 @@ STRATEGIES: dict[str, Factory] = {
 }
 
 
-def make_controller(gains: ControllerGains, parameters: BicycleParameters, vehicles: int,
-                    spacing: float, information: Information | None = None) -> LateralController:
-    """Instantiate the control law named by ``gains.strategy``."""
+def make_controller(gains: ControllerGains, parameters: BicycleParameters,
+                    leaders: np.ndarray | int, spacing: float, information: Information | None = None) -> LateralController:
+    """Instantiate the control law named by ``gains.strategy`` for the vehicles of
+    ``leaders`` (mask of platoon leaders, or one platoon's size)."""
     try:
         factory = STRATEGIES[gains.strategy]
     except KeyError:
         raise ValueError(
             f"unknown strategy '{gains.strategy}' (choose one of {', '.join(STRATEGIES)})"
         ) from None
-    return factory(gains, parameters, vehicles, spacing, information or Information())
+    return factory(gains, parameters, leaders, spacing, information or Information())
