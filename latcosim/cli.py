@@ -74,6 +74,20 @@ def _parser() -> argparse.ArgumentParser:
     check = commands.add_parser(
         "check", help="compare a results folder with the theory and the linear model")
     check.add_argument("results", type=Path, help="results folder of a run")
+
+    sweep = commands.add_parser(
+        "sweep", help="run every point of a sweep file (resumable; here or on Dask)",
+        description="Run a grid of configs, each point in its own subprocess; points done "
+                    "before are skipped. Exit status 1 if a point failed or is incomplete.")
+    sweep.add_argument("sweep", type=Path, help="sweep file (TOML: base, out, [grid], ...)")
+    sweep.add_argument("--workers", type=int,
+                       help="simultaneous runs on this machine (default: number of CPUs)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on a Dask cluster, e.g. tcp://10.0.0.1:8786 (same filesystem)")
+    sweep.add_argument("--out", type=Path, help="sweep folder (overrides the file's out)")
+    sweep.add_argument("--dry-run", action="store_true",
+                       help="check every point and list them; run nothing")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 
@@ -135,6 +149,12 @@ def _plot(args) -> int:
 
     if not args.results.is_dir():
         raise LatcosimError(f"results folder not found: {args.results}")
+    if (args.results / "sweep_summary.csv").is_file():
+        from latcosim.sweep_plots import plot_sweep
+
+        for path in plot_sweep(args.results, args.out):
+            print(path)
+        return 0
     try:
         written = plot_results(args.results, args.out)
     except (FileNotFoundError, ValueError) as exc:
@@ -234,7 +254,27 @@ def _check(args) -> int:
     return 0
 
 
-COMMANDS = {"run": _run, "plot": _plot, "analyze": _analyze, "design": _design, "check": _check}
+def _sweep(args) -> int:
+    from latcosim.sweep import run_sweep
+
+    outcome = run_sweep(args.sweep, args.out, args.workers, args.scheduler, args.quiet,
+                        args.dry_run)
+    if args.dry_run:
+        for point in outcome.points:
+            params = ", ".join(f"{k}={v!r}" for k, v in point.params)
+            print(f"{point.hash}  seed {point.seed}  {params}")
+        print(f"sweep: {len(outcome.points)} points, all valid; nothing run (--dry-run)")
+        return 0
+    print(outcome.report())
+    print(f"summary: {outcome.summary}")
+    if outcome.interrupted:
+        print(f"latcosim: sweep interrupted: {len(outcome.records)} of {len(outcome.points)} "
+              "points finished; run it again to resume", file=sys.stderr)
+    return outcome.exit_status
+
+
+COMMANDS = {"run": _run, "plot": _plot, "analyze": _analyze, "design": _design, "check": _check,
+            "sweep": _sweep}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,236 @@
+"""Tests of latcosim.sweep_plan (no SUMO): sweep files, expansion, identities, validation."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from latcosim import config as configuration
+from latcosim.config import parse_override
+from latcosim.exceptions import LatcosimError
+from latcosim.sweep import _verdict, summary_table
+from latcosim.sweep_plan import config_hash, expand, load_sweep, render, toml_literal
+
+ROOT = Path(__file__).resolve().parents[2]
+BASE = ROOT / "experiments" / "paper_lfp.toml"
+
+
+def write(folder: Path, text: str, name: str = "sweep.toml") -> Path:
+    file = folder / name
+    file.write_text(text)
+    return file
+
+
+def sweep_file(folder: Path, body: str, out: str = "out") -> Path:
+    return write(folder, f'base = "{BASE}"\nout = "{out}"\n{body}')
+
+
+GRID = """
+seeds = [1, 2]
+[grid]
+"platoon.speed" = [6.0, 8.0, 10.0]
+"controller.k_lp" = [[-0.1], [0.0]]
+[[points]]
+"platoon.vehicles" = 4
+[[points]]
+"platoon.vehicles" = 3
+"platoon.speed" = 12.0
+[set]
+"platoon.vehicles" = 5
+"""
+
+
+def test_grid_seeds_and_points_expand_to_their_product_and_union(tmp_path):
+    points = expand(load_sweep(sweep_file(tmp_path, GRID)))
+    assert len(points) == (3 * 2 + 2) * 2
+    grid = points[:12]
+    # The first grid key is outermost, seeds innermost.
+    assert [dict(p.params)["platoon.speed"] for p in grid[:4]] == [6.0] * 4
+    assert [dict(p.params)["controller.k_lp"] for p in grid[:4]] == [[-0.1]] * 2 + [[0.0]] * 2
+    assert [p.seed for p in points] == [1, 2] * 8
+    assert {dict(p.params)["platoon.vehicles"] for p in grid} == {5}  # from [set]
+    explicit = points[12:]
+    assert [dict(p.params)["platoon.vehicles"] for p in explicit] == [4, 4, 3, 3]  # over [set]
+    # A key an explicit point leaves alone has the base's value in the table.
+    assert [dict(p.params)["platoon.speed"] for p in explicit] == [10.0, 10.0, 12.0, 12.0]
+    for point in points:
+        config = configuration.load_file(point.base, list(point.overrides))
+        params = dict(point.params)
+        assert config.platoon.speed == params["platoon.speed"]
+        assert config.platoon.vehicles == params["platoon.vehicles"]
+        assert config.simulation.seed == point.seed
+        assert config.output.figures is False  # off unless [set] says so
+        assert config_hash(config) == point.hash
+        assert Path(point.run_dir) == tmp_path / "out" / "runs" / point.hash
+    assert len({p.hash for p in points}) == len(points)
+
+
+def test_without_grid_or_points_the_sweep_is_the_base(tmp_path):
+    points = expand(load_sweep(sweep_file(tmp_path, "")))
+    assert len(points) == 1 and points[0].params == ()
+    assert points[0].seed == configuration.load_file(BASE).simulation.seed
+
+
+def test_unquoted_dotted_keys_are_the_same_keys(tmp_path):
+    quoted = expand(load_sweep(sweep_file(tmp_path, '[grid]\n"platoon.speed" = [6.0, 8.0]')))
+    bare = expand(load_sweep(sweep_file(tmp_path, "[grid]\nplatoon.speed = [6.0, 8.0]")))
+    assert [p.hash for p in quoted] == [p.hash for p in bare]
+
+
+def test_hash_ignores_the_output_section_but_not_a_swept_value():
+    config = configuration.load_file(BASE)
+    same = configuration.load_file(BASE, ["output.directory='/elsewhere'", "output.figures=false",
+                                          "output.grid_spacing=0.2"])
+    other = configuration.load_file(BASE, ["controller.k_lp=[-0.05]"])
+    assert config_hash(config) == config_hash(same)
+    assert config_hash(config) != config_hash(other)
+    assert config_hash(config) == config_hash(configuration.load_file(BASE))  # stable
+    assert len(config_hash(config)) == 12 and int(config_hash(config), 16) >= 0
+
+
+def test_hash_is_stable_across_sweep_folders(tmp_path):
+    one = expand(load_sweep(sweep_file(tmp_path, GRID, out="a")))
+    two = expand(load_sweep(sweep_file(tmp_path, GRID, out="b")))
+    assert [p.hash for p in one] == [p.hash for p in two]
+    assert one[0].run_dir != two[0].run_dir
+
+
+@pytest.mark.parametrize("value", [6.0, 0.1, 1e-7, -3, True, "lfp", 'a "quoted" \\ word',
+                                   [-0.1], [0.06, 0.96], [], ["E1", "E2"],
+                                   [{"time": 3.0, "behind": 2}], {"a": 1, "b c": [1.5]}])
+def test_values_render_as_toml_that_set_parses_back(value):
+    keys, parsed = parse_override(f"section.key={toml_literal(value)}")
+    assert keys == ["section", "key"]
+    assert parsed == value and type(parsed) is type(value)
+
+
+def test_list_parameters_render_as_their_element_or_text():
+    assert render([-0.1]) == -0.1
+    assert render([-0.1, 0.0]) == "[-0.1, 0.0]"
+    assert render(6.0) == 6.0 and render("lfp") == "lfp"
+
+
+def test_relative_paths_resolve_against_the_sweep_file(tmp_path):
+    folder = tmp_path / "sweeps"
+    folder.mkdir()
+    (tmp_path / "my.net.xml").write_text("<net/>")
+    (tmp_path / "base.toml").write_text('[road]\nnet = "other.net.xml"\nroute = ["a"]\n')
+    file = write(folder, 'base = "../base.toml"\nout = "o"\n'
+                         '[grid]\n"road.net" = ["../my.net.xml"]\n', name="s.toml")
+    sweep = load_sweep(file)
+    assert sweep.base == tmp_path / "base.toml"
+    assert sweep.out == folder / "o"
+    point = expand(sweep)[0]
+    assert dict(point.params)["road.net"] == str(tmp_path / "my.net.xml")
+    assert f"road.net={toml_literal(str(tmp_path / 'my.net.xml'))}" in point.overrides
+
+
+@pytest.mark.parametrize("body, needle", [
+    ("gird = 1", "unknown sweep key 'gird'"),
+    ("[grid]\n\"platoon.speed\" = 6.0", "non-empty list"),
+    ("[grid]\n\"platoon.speed\" = []", "non-empty list"),
+    ("seeds = [1, 1]", "seeds"),
+    ("seeds = [1.5]", "seeds"),
+    ("seeds = [1]\n[grid]\n\"simulation.seed\" = [3]", "simulation.seed"),
+    ("[grid]\nspeed = [6.0]", "'speed' is not a dotted config key"),
+    ("[grid]\n\"output.directory\" = [\"x\"]", "output.directory"),
+    ("[grid]\n\"platoon.speed\" = [6.0]\n[set]\n\"platoon.speed\" = 8.0", "both [grid] and [set]"),
+    ("points = 3", "points"),
+])
+def test_bad_sweep_files_raise_one_line_naming_the_problem(tmp_path, body, needle):
+    with pytest.raises(LatcosimError) as info:
+        expand(load_sweep(sweep_file(tmp_path, body)))
+    message = str(info.value)
+    assert needle in message and "\n" not in message
+
+
+def test_missing_base_out_or_file(tmp_path):
+    with pytest.raises(LatcosimError, match="base"):
+        load_sweep(write(tmp_path, 'out = "o"'))
+    with pytest.raises(LatcosimError, match="out"):
+        load_sweep(write(tmp_path, f'base = "{BASE}"'))
+    assert load_sweep(write(tmp_path, f'base = "{BASE}"'), out=tmp_path / "o").out == (
+        tmp_path / "o")
+    with pytest.raises(LatcosimError, match="not found"):
+        load_sweep(tmp_path / "none.toml")
+    with pytest.raises(LatcosimError, match="base config not found"):
+        expand(load_sweep(write(tmp_path, 'base = "nope.toml"\nout = "o"')))
+
+
+@pytest.mark.parametrize("grid, needle", [
+    ('"platoon.vehicels" = [3, 4]', "platoon.vehicels"),
+    ('"platoon.speed" = [6.0, -1.0]', "platoon.speed must be positive"),
+    ('"controller.k_lp" = [[-0.1], [-0.1, 0.0]]', "controller.k_lp"),
+    ('"controler.k_lp" = [[-0.1]]', "controler"),
+])
+def test_a_bad_point_fails_the_sweep_before_anything_runs(tmp_path, grid, needle):
+    file = sweep_file(tmp_path, f"[grid]\n{grid}")
+    with pytest.raises(LatcosimError) as info:
+        expand(load_sweep(file))
+    assert needle in str(info.value) and "sweep point" in str(info.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_point_through_the_command_line_exits_2_with_one_line(tmp_path, capsys):
+    from latcosim.cli import main
+
+    file = sweep_file(tmp_path, '[grid]\n"platoon.speed" = [6.0]\n"platoon.vehicels" = [3]')
+    assert main(["sweep", str(file), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "platoon.vehicels" in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_two_points_of_the_same_run_are_rejected(tmp_path):
+    file = sweep_file(tmp_path, '[grid]\n"platoon.speed" = [6.0, 6]')
+    with pytest.raises(LatcosimError, match="same run"):
+        expand(load_sweep(file))
+
+
+def test_dry_run_lists_the_points(tmp_path, capsys):
+    from latcosim.cli import main
+
+    assert main(["sweep", str(sweep_file(tmp_path, GRID)), "--dry-run"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 17 and "16 points" in out[-1]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("stable, expected", [
+    ({"e_lat": True, "e": False}, (True, False)),
+    (None, (None, None)),
+    ({"platoon_1": {"e_lat": True, "e": True}, "platoon_2": {"e_lat": False, "e": True}},
+     (False, True)),
+    ({"platoon_1": {"e_lat": True}, "platoon_2": None}, (True, None)),
+    ("garbage", (None, None)),
+])
+def test_verdicts_of_one_or_several_platoons(stable, expected):
+    assert (_verdict(stable, "e_lat"), _verdict(stable, "e")) == expected
+
+
+def test_summary_rows_per_vehicle_with_any_extra_columns(tmp_path):
+    points = expand(load_sweep(sweep_file(tmp_path, '[grid]\n"controller.k_lp" = [[-0.1], [0.0]]')))
+    ok, failed = points
+    run = Path(ok.run_dir)
+    run.mkdir(parents=True)
+    pd.DataFrame({"vehicle": ["v1", "v2", "v3"], "index": [1, 2, 3], "platoon": [1, 1, 1],
+                  "ratio_e_lat": [float("nan"), 0.5, 0.8], "hash": ["x", "y", "z"]}).to_csv(
+        run / "summary.csv", index=False)
+    (run / "meta.json").write_text(json.dumps({"string_stable": {"e_lat": True, "e": False}}))
+    records = {ok.hash: {"status": "ok", "error": "", "wall_time_s": 1.0},
+               failed.hash: {"status": "failed", "error": "boom", "wall_time_s": 0.1}}
+    table = summary_table(points, records)
+    assert list(table.columns[:7]) == ["controller.k_lp", "seed", "hash", "status", "error",
+                                       "wall_time_s", "vehicle"]
+    assert len(table) == 4
+    rows = table[table["hash"] == ok.hash]
+    assert list(rows["controller.k_lp"]) == [-0.1] * 3
+    assert list(rows["platoon"]) == [1, 1, 1] and list(rows["run_hash"]) == ["x", "y", "z"]
+    assert (rows["max_ratio_e_lat"] == 0.8).all()
+    assert rows["string_stable_e_lat"].all() and not rows["string_stable_e"].any()
+    bad = table[table["hash"] == failed.hash].iloc[0]
+    assert bad["status"] == "failed" and bad["error"] == "boom"
+    assert pd.isna(bad["ratio_e_lat"]) and pd.isna(bad["max_ratio_e_lat"])
