@@ -17,6 +17,7 @@ from pathlib import Path
 
 from controllers.gains import ControllerGains
 from latcosim.channel import ChannelConfig, SensingConfig
+from latcosim.config_tables import CutIn, Flow, PlatoonEntry, Removal
 from latcosim.exceptions import ConfigError
 from latcosim.network import LaneChange
 from latcosim.vehicle import BicycleParameters
@@ -114,6 +115,10 @@ class PlatoonConfig:
         SUMO car-following model of an inserted platoon: Krauss, IDM, ACC or CACC.
     time_gap : float
         Its desired time gap ``tau`` [s].
+    count : int
+        Number of such platoons one after another on the route (``platoon_1`` leads).
+    headway : float
+        Distance [m] along the path from a platoon's last C.G. to the next platoon's leader.
     """
 
     vehicles: int = 6
@@ -126,8 +131,16 @@ class PlatoonConfig:
     depart: float = 0.0
     car_following: str = "Krauss"
     time_gap: float = 1.0
+    count: int = 1
+    headway: float = 60.0
 
     def __post_init__(self):
+        if self.count < 1:
+            raise ValueError(f"platoon.count must be at least 1, got {self.count}")
+        if not self.headway > 0.0:
+            raise ValueError(f"platoon.headway must be positive [m], got {self.headway}")
+        if self.count > 1 and self.source != "insert":
+            raise ValueError("platoon.count > 1 needs platoon.source = 'insert'")
         if self.vehicles < 1:
             raise ValueError(f"platoon.vehicles must be at least 1, got {self.vehicles}")
         if not self.speed > 0.0:
@@ -226,93 +239,6 @@ class OutputConfig:
 
 
 @dataclass(frozen=True)
-class CutIn:
-    """A scripted cut-in ([[cut_ins]]).
-
-    Attributes
-    ----------
-    time : float
-        When the manoeuvre starts [s].
-    at : float or None
-        Alternatively, start when the gap's follower reaches this arc length [m].
-    behind : int
-        The gap behind platoon member ``behind`` (1 = leader) is cut into.
-    vehicle : str
-        An existing scenario vehicle that cuts in; empty: latcosim adds a car on the
-        neighbouring lane beside the gap's middle, at the follower's speed.
-    duration : float
-        Duration of its lane change [s].
-    """
-
-    time: float = 0.0
-    behind: int = 1
-    vehicle: str = ""
-    duration: float = 3.0
-    at: float | None = None
-
-    def __post_init__(self):
-        if self.time < 0.0 or self.duration <= 0.0:
-            raise ValueError("cut_ins: time must not be negative and duration must be positive")
-        if self.behind < 1:
-            raise ValueError("cut_ins.behind counts platoon members from 1 (the leader)")
-
-
-@dataclass(frozen=True)
-class Flow:
-    """Background traffic on one route ([[traffic]]), driven by SUMO's own models.
-
-    Attributes
-    ----------
-    route : tuple of str
-        Edges; empty for random trips between random edges of the network.
-    vehicles_per_hour : float
-        Mean rate; departures are a Poisson process seeded by ``simulation.seed``.
-    begin, end : float
-        Time span of the departures [s]; ``end`` 0 means the run's time limit.
-    lane : str
-        SUMO's departLane ("random", "best", "free" or an index).
-    speed_factor : float
-        Mean desired speed relative to the speed limits (SUMO's speedFactor).
-    """
-
-    route: tuple[str, ...] = ()
-    vehicles_per_hour: float = 600.0
-    begin: float = 0.0
-    end: float = 0.0
-    lane: str = "best"
-    speed_factor: float = 1.0
-
-    def __post_init__(self):
-        if not self.vehicles_per_hour > 0.0:
-            raise ValueError("traffic.vehicles_per_hour must be positive")
-        if self.begin < 0.0 or (self.end and self.end < self.begin):
-            raise ValueError("traffic: need 0 <= begin <= end")
-        if not self.speed_factor > 0.0:
-            raise ValueError("traffic.speed_factor must be positive")
-
-
-@dataclass(frozen=True)
-class Removal:
-    """A platoon member taken out of the simulation ([[removals]]): its follower then follows
-    its predecessor.
-
-    Attributes
-    ----------
-    time : float
-        When [s].
-    member : int
-        Which member, counted from 1 (the leader) in the platoon as it started.
-    """
-
-    time: float = 0.0
-    member: int = 1
-
-    def __post_init__(self):
-        if self.time < 0.0 or self.member < 1:
-            raise ValueError("removals: time must not be negative and member counts from 1")
-
-
-@dataclass(frozen=True)
 class Config:
     """A whole run."""
 
@@ -327,6 +253,7 @@ class Config:
     cut_ins: tuple[CutIn, ...] = ()
     removals: tuple[Removal, ...] = ()
     traffic: tuple[Flow, ...] = ()
+    platoons: tuple[PlatoonEntry, ...] = ()
 
 
 PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"),
@@ -494,6 +421,16 @@ def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool =
     if config.controller.strategy not in STRATEGIES:
         raise ConfigError(f"unknown controller.strategy '{config.controller.strategy}' "
                           f"(choose one of {', '.join(STRATEGIES)})")
+    for k, entry in enumerate(config.platoons):
+        if entry.strategy and entry.strategy not in STRATEGIES:
+            raise ConfigError(f"unknown platoons[{k}].strategy '{entry.strategy}' "
+                              f"(choose one of {', '.join(STRATEGIES)})")
+        if config.platoon.source != "insert":
+            raise ConfigError("[[platoons]] needs platoon.source = 'insert' (adopted vehicles "
+                              "form one platoon)")
+        if entry.route and config.road.polyline:
+            raise ConfigError(f"platoons[{k}].route cannot be combined with road.polyline "
+                              "(one explicit desired path): drop one of them")
     return config
 
 

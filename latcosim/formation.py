@@ -19,11 +19,37 @@ from latcosim.sumo import Simulation
 TYPE_ID = "latcosim_platoon"
 
 
-def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan) -> Platoon:
-    """Add the platoon to SUMO at its planned places and initialise the model state."""
-    p, n = config.vehicle, config.platoon.vehicles
-    if TYPE_ID not in sim.vehicle_types():
-        sim.add_vehicle_type(TYPE_ID, p.length, p.width, config.platoon.speed,
+def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
+                   ids: list[str] | None = None, type_id: str = TYPE_ID) -> Platoon:
+    """Add the platoon to SUMO at its planned places, step once and check that SUMO
+    inserted every vehicle; returns its model state."""
+    platoon = add_platoon(sim, config, path, plan_, ids, type_id)
+    sim.step()
+    check_inserted(sim, platoon.ids)
+    return platoon
+
+
+def check_inserted(sim: Simulation, ids: list[str]) -> None:
+    """Raise if SUMO did not insert all of ``ids`` in the last step."""
+    present = sim.present()
+    missing = [v for v in ids if v not in present]
+    if missing:
+        shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5
+                                          else "")
+        raise LatcosimError(
+            f"SUMO could not insert {shown}: increase platoon.spacing or platoon.headway, or "
+            "move platoon.start"
+        )
+
+
+def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
+                ids: list[str] | None = None, type_id: str = TYPE_ID) -> Platoon:
+    """Add the vehicles of a plan to SUMO (ids ``v1 .. vn`` unless given) of vehicle type
+    ``type_id`` (made with the platoon's size, speed and class unless it exists) and
+    initialise their model state; SUMO inserts them in its next step."""
+    p, n = config.vehicle, len(plan_.l0)
+    if type_id not in sim.vehicle_types():
+        sim.add_vehicle_type(type_id, p.length, p.width, config.platoon.speed,
                              config.simulation.sigma, config.simulation.vehicle_class)
     start = path.at(plan_.l0)
     state = np.zeros((n, 5))
@@ -31,21 +57,14 @@ def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Pl
     xf, yf = vehicle.front_bumper(state, p)
     laps = laps_needed(plan_, path.length) if plan_.closed else 0
     cleared = clear_insertion_area(sim, xf, yf, config.platoon.spacing)
-    ids = [f"v{i + 1}" for i in range(n)]
+    ids = list(ids) if ids is not None else [f"v{i + 1}" for i in range(n)]
     routes = []
     for i, vid in enumerate(ids):
         place = sim.road_position(xf[i], yf[i])
         edges = vehicle_route(config.road.route, place.edge, plan_.closed, laps)
         routes.append(tuple(edges))
-        sim.add_vehicle(vid, edges[:ROUTE_HORIZON], TYPE_ID, place.lane, place.pos,
+        sim.add_vehicle(vid, edges[:ROUTE_HORIZON], type_id, place.lane, place.pos,
                         config.platoon.speed)
-    sim.step()
-    missing = [v for v in ids if v not in sim.present()]
-    if missing:
-        raise LatcosimError(
-            f"SUMO could not insert {', '.join(missing)}: increase platoon.spacing or move "
-            "platoon.start"
-        )
     platoon = Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
                       routes=routes)
     for vid in cleared:
@@ -68,31 +87,40 @@ def clear_insertion_area(sim: Simulation, x: np.ndarray, y: np.ndarray, spacing:
     return gone
 
 
-def start_simulation(config: Config) -> Simulation:
-    """Start SUMO for ``config`` (its .sumocfg if any); an inserted platoon with a car-following
-    model other than Krauss gets its vehicle type from an additional file."""
+def type_id(group: int) -> str:
+    """SUMO vehicle type of the platoons of group ``group`` (0 first)."""
+    return TYPE_ID if group == 0 else f"{TYPE_ID}_{group}"
+
+
+def start_simulation(config: Config, groups: list[Config] | None = None) -> Simulation:
+    """Start SUMO for ``config`` (its .sumocfg if any); inserted platoons with a car-following
+    model other than Krauss get their vehicle types (one per group) from an additional
+    file."""
     s, road = config.simulation, config.road
     extra = list(s.sumo_options)
     if config.platoon.source == "insert" and config.platoon.car_following != "Krauss":
-        files = additional_files(road.sumocfg) + [platoon_type_file(config)]
+        files = additional_files(road.sumocfg) + [platoon_type_file(groups or [config])]
         extra += ["--additional-files", ",".join(files)]
     return Simulation(road.net, s.step, s.seed, s.lateral_resolution,
                       sumocfg=road.sumocfg or None, gui=s.gui, extra=extra)
 
 
-def platoon_type_file(config: Config) -> str:
-    """A SUMO additional file defining the platoon's vehicle type (its car-following model,
-    time gap, size, speed and class); returns its path (in a temporary folder)."""
+def platoon_type_file(groups: list[Config]) -> str:
+    """A SUMO additional file defining the platoons' vehicle types, one per group (its
+    car-following model, time gap, size, speed and class); returns its path (in a temporary
+    folder)."""
     import tempfile
 
-    p, pc = config.vehicle, config.platoon
     folder = Path(tempfile.mkdtemp(prefix="latcosim_"))
     file = folder / "platoon_type.add.xml"
-    file.write_text(
-        f'<additional>\n    <vType id="{TYPE_ID}" carFollowModel="{pc.car_following}" '
-        f'tau="{pc.time_gap}" length="{p.length}" width="{p.width}" maxSpeed="{pc.speed}" '
-        f'sigma="{config.simulation.sigma}" vClass="{config.simulation.vehicle_class}"/>\n'
-        '</additional>\n')
+    types = []
+    for k, config in enumerate(groups):
+        p, pc = config.vehicle, config.platoon
+        types.append(
+            f'    <vType id="{type_id(k)}" carFollowModel="{pc.car_following}" '
+            f'tau="{pc.time_gap}" length="{p.length}" width="{p.width}" maxSpeed="{pc.speed}" '
+            f'sigma="{config.simulation.sigma}" vClass="{config.simulation.vehicle_class}"/>')
+    file.write_text("<additional>\n" + "\n".join(types) + "\n</additional>\n")
     return str(file)
 
 

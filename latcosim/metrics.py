@@ -21,17 +21,23 @@ def monotone_rows(l: np.ndarray) -> np.ndarray:
     return l > running
 
 
+def _keys(table: pd.DataFrame) -> list[str]:
+    """Columns that order vehicles: ``platoon`` (when recorded) and ``index``."""
+    return ["platoon", "index"] if "platoon" in table else ["index"]
+
+
 def on_arc_length_grid(trajectory: pd.DataFrame, grid: np.ndarray) -> pd.DataFrame:
     """Interpolate each vehicle's log at the arc lengths ``grid`` [m].
 
-    Returns the tidy table ``vehicle, index, l, e_lat, e_heading, steer, speed, t``; values
-    outside a vehicle's recorded arc-length range are NaN.
+    Returns the tidy table ``vehicle, [platoon,] index, l, e_lat, e_heading, steer, speed,
+    t``; values outside a vehicle's recorded arc-length range are NaN.
     """
     frames = []
-    for (index, vehicle), log in trajectory.groupby(["index", "vehicle"], sort=True):
+    keys = _keys(trajectory)
+    for key, log in trajectory.groupby(keys + ["vehicle"], sort=True):
         l = log["l"].to_numpy()
         keep = monotone_rows(l)
-        columns = {"vehicle": vehicle, "index": index, "l": grid}
+        columns = {"vehicle": key[-1], **dict(zip(keys, key[:-1])), "l": grid}
         for name in GRID_COLUMNS:
             columns[name] = np.interp(grid, l[keep], log[name].to_numpy()[keep],
                                       left=np.nan, right=np.nan)
@@ -45,28 +51,35 @@ def l2_norm(values: np.ndarray, l: np.ndarray) -> float:
 
 
 def summarise(errors: pd.DataFrame) -> pd.DataFrame:
-    """Per-vehicle norms on the grid: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat,
-    ratio_e_lat, ratio_e`` (ratios: this vehicle's norm over its predecessor's)."""
+    """Per-vehicle norms on the grid: ``vehicle, [platoon,] index, l2_e_lat, l2_e,
+    max_abs_e_lat, ratio_e_lat, ratio_e`` (ratios: this vehicle's norm over its predecessor's
+    in its platoon; NaN for leaders)."""
     rows = []
-    for (index, vehicle), e in errors.groupby(["index", "vehicle"], sort=True):
+    keys = _keys(errors)
+    for key, e in errors.groupby(keys + ["vehicle"], sort=True):
         l = e["l"].to_numpy()
         e_lat, e_heading = e["e_lat"].to_numpy(), e["e_heading"].to_numpy()
         rows.append({
-            "vehicle": vehicle,
-            "index": index,
+            "vehicle": key[-1],
+            **dict(zip(keys, key[:-1])),
             "l2_e_lat": l2_norm(e_lat, l),
             "l2_e": float(np.sqrt(l2_norm(e_lat, l) ** 2 + l2_norm(e_heading, l) ** 2)),
             "max_abs_e_lat": float(np.max(np.abs(e_lat))),
         })
     summary = pd.DataFrame(rows)
-    summary["ratio_e_lat"] = summary["l2_e_lat"] / summary["l2_e_lat"].shift(1)
-    summary["ratio_e"] = summary["l2_e"] / summary["l2_e"].shift(1)
+    before = (summary.groupby("platoon", sort=False) if "platoon" in summary
+              else summary)[["l2_e_lat", "l2_e"]].shift(1)
+    summary["ratio_e_lat"] = summary["l2_e_lat"] / before["l2_e_lat"]
+    summary["ratio_e"] = summary["l2_e"] / before["l2_e"]
     return summary
 
 
 def string_stable(summary: pd.DataFrame) -> dict[str, bool]:
-    """Definition 1 for ``y = e_lat`` and ``y = e``: every ratio below one."""
+    """Definition 1 for ``y = e_lat`` and ``y = e``: every follower's ratio below one (in
+    every platoon of ``summary``)."""
+    followers = summary[summary["index"] > summary.groupby(
+        "platoon")["index"].transform("min")] if "platoon" in summary else summary.iloc[1:]
     return {
-        "e_lat": bool((summary["ratio_e_lat"].iloc[1:] < 1.0).all()),
-        "e": bool((summary["ratio_e"].iloc[1:] < 1.0).all()),
+        "e_lat": bool((followers["ratio_e_lat"] < 1.0).all()),
+        "e": bool((followers["ratio_e"] < 1.0).all()),
     }

@@ -43,20 +43,32 @@ class Plan:
     closed: bool
 
 
-def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float) -> Plan:
-    """Initial arc lengths, L2 window and end condition for a platoon on ``path``."""
+def offsets(platoon: PlatoonConfig) -> np.ndarray:
+    """Distance [m] along the path of every vehicle behind the first leader: ``count``
+    platoons of ``vehicles``, ``spacing`` apart, ``headway`` from one platoon's last vehicle
+    to the next one's leader."""
     n = platoon.vehicles
-    offsets = platoon.spacing * np.arange(n)
+    length = (n - 1) * platoon.spacing + platoon.headway
+    return (length * np.arange(platoon.count)[:, None]
+            + platoon.spacing * np.arange(n)[None, :]).reshape(-1)
+
+
+def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float) -> Plan:
+    """Initial arc lengths, L2 window and end condition for the ``platoon.count`` platoons of
+    ``platoon`` on ``path``."""
+    behind = offsets(platoon)
     margin = 2.0
     if path.closed:
-        l0 = -platoon.start - offsets
-        if offsets[-1] + platoon.start > path.length - 20.0:
+        l0 = -platoon.start - behind
+        if behind[-1] + platoon.start > path.length - 20.0:
+            many = f"{platoon.count} platoons of " if platoon.count > 1 else ""
             raise LatcosimError(
-                f"the platoon ({n} vehicles, spacing {platoon.spacing} m) is longer than the "
-                f"circuit ({path.length:.0f} m): use fewer vehicles or a smaller spacing"
+                f"the platoon ({many}{platoon.vehicles} vehicles, spacing {platoon.spacing} m) "
+                f"is longer than the circuit ({path.length:.0f} m): use fewer vehicles or a "
+                "smaller spacing"
             )
         return Plan(l0=l0, window=(0.0, path.length), finish=path.length + margin, closed=True)
-    return plan_from(path, vehicle_length + platoon.start + offsets[::-1], vehicle_length)
+    return plan_from(path, vehicle_length + platoon.start + behind[::-1], vehicle_length)
 
 
 def vehicle_route(route: tuple[str, ...], start_edge: str, closed: bool, laps: int) -> list[str]:

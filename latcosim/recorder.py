@@ -12,13 +12,18 @@ class Recorder:
     Parameters
     ----------
     ids : list of str
-        Vehicle ids, leader first (their ``index`` is 1, 2, ...).
+        Vehicle ids, leader first.
+    labels : dict of arrays, optional
+        Per-vehicle labels of the table (default ``index`` 1, 2, ...).
     chunk : int
         Steps allocated at a time.
     """
 
-    def __init__(self, ids: list[str], chunk: int = 8192):
+    def __init__(self, ids: list[str], labels: dict[str, np.ndarray] | None = None,
+                 chunk: int = 8192):
         self.ids = list(ids)
+        self.labels = {"index": np.arange(1, len(self.ids) + 1)} if labels is None else {
+            name: np.asarray(values) for name, values in labels.items()}
         self.chunk = chunk
         self.steps = 0
         self._t = np.empty(chunk)
@@ -59,14 +64,15 @@ class Recorder:
         return self._t[: self.steps]
 
     def to_frame(self, order: list[str]) -> pd.DataFrame:
-        """Tidy table, one row per step and vehicle: ``t, vehicle, index`` then ``order`` and
-        any further recorded columns."""
-        n, m = self.steps, len(self.ids)
+        """Tidy table, one row per step and vehicle: ``t, vehicle``, the labels (``platoon,
+        index``), then ``order`` and any further recorded columns."""
+        n = self.steps
         data = {
-            "t": np.repeat(self.times, m),
+            "t": np.repeat(self.times, len(self.ids)),
             "vehicle": np.tile(np.array(self.ids, dtype=object), n),
-            "index": np.tile(np.arange(1, m + 1), n),
         }
+        for name, values in self.labels.items():
+            data[name] = np.tile(values, n)
         names = [c for c in order if c in self._columns]
         names += [c for c in self._columns if c not in names]
         for name in names:

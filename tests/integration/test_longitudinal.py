@@ -7,8 +7,8 @@ import pytest
 
 from latcosim import config as configuration
 from latcosim import cosim
+from latcosim.formation import insert_platoon
 from latcosim.platoon import plan
-from latcosim.recorder import Recorder
 from latcosim.sumo import Simulation
 
 
@@ -30,9 +30,9 @@ def test_speed_and_odometer_match_an_unperturbed_run(straight_net):
     config, path, plan_ = _setup(straight_net)
     sim = _start(config)
     try:
-        platoon = cosim.insert_platoon(sim, config, path, plan_)
-        recorder = Recorder(platoon.ids)
-        steps = cosim.loop(sim, config, path, plan_, platoon, recorder, progress=False)
+        group, = cosim.insert_groups(sim, [config], [path], [plan_])
+        platoon, recorder = group.platoon, group.recorder
+        steps = cosim.loop(sim, [group])
         odometer = sim.odometers(platoon.ids)
         lateral = sim.lateral_offsets(platoon.ids)
     finally:
@@ -41,7 +41,7 @@ def test_speed_and_odometer_match_an_unperturbed_run(straight_net):
 
     sim = _start(config)
     try:
-        ids = cosim.insert_platoon(sim, config, path, plan_).ids
+        ids = insert_platoon(sim, config, path, plan_).ids
         plain = []
         for _ in range(steps):
             sim.step()
@@ -75,9 +75,9 @@ def test_sumo_sees_the_lateral_pose(straight_net):
         straight_net, lane_changes=[{"edge": "c", "pos": 50.0, "length": 60.0, "to_lane": 1}])
     sim = _start(config)
     try:
-        platoon = cosim.insert_platoon(sim, config, path, plan_)
-        recorder = Recorder(platoon.ids)
-        cosim.loop(sim, config, path, plan_, platoon, recorder, progress=False)
+        group, = cosim.insert_groups(sim, [config], [path], [plan_])
+        platoon, recorder = group.platoon, group.recorder
+        cosim.loop(sim, [group])
         lanes = sim.lanes(platoon.ids)
         offsets = sim.lateral_offsets(platoon.ids)
     finally:

@@ -83,8 +83,8 @@ def closed_loop(strategy: str, leaders, l0, e0, steps: int = 600):
 
 @pytest.mark.parametrize("strategy", ["lfp", "ff"])
 def test_two_platoons_in_one_controller_steer_as_two_controllers(strategy):
-    first = dict(l0=[-10.0, -30.0, -50.0], e0=[0.3, 0.0, -0.1])
-    second = dict(l0=[-120.0, -140.0], e0=[-0.2, 0.1])
+    first = {"l0": [-10.0, -30.0, -50.0], "e0": [0.3, 0.0, -0.1]}
+    second = {"l0": [-120.0, -140.0], "e0": [-0.2, 0.1]}
     alone = np.hstack([closed_loop(strategy, 3, **first), closed_loop(strategy, 2, **second)])
     together = closed_loop(strategy, np.array([True, False, False, True, False]),
                            l0=first["l0"] + second["l0"], e0=first["e0"] + second["e0"])

@@ -1,0 +1,127 @@
+"""Arrays of tables in a run config: ``[[platoons]]``, ``[[cut_ins]]``, ``[[removals]]`` and
+``[[traffic]]`` (typed, frozen; unknown keys are rejected by :func:`latcosim.config.build`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from latcosim.network import LaneChange
+
+
+@dataclass(frozen=True)
+class PlatoonEntry:
+    """One of several platoons (``[[platoons]]``); what it leaves out comes from
+    ``[platoon]``, ``[road]`` and ``[controller]``.
+
+    Attributes
+    ----------
+    route : tuple of str
+        Its desired path's edges (empty: ``road.route``).
+    lane : int or None
+        Its lane at the start of the route (None: ``road.lane``).
+    lane_changes : tuple of LaneChange or None
+        Its lane changes (None: ``road.lane_changes`` on ``road.route``, none on its own
+        route).
+    strategy : str
+        Its control law (empty: ``controller.strategy``), with ``[controller]``'s gains.
+    vehicles, count, spacing, headway, start, speed : optional
+        As in ``[platoon]`` (``count`` such platoons one after another).
+    """
+
+    route: tuple[str, ...] = ()
+    lane: int | None = None
+    lane_changes: tuple[LaneChange, ...] | None = None
+    strategy: str = ""
+    vehicles: int | None = None
+    count: int | None = None
+    spacing: float | None = None
+    headway: float | None = None
+    start: float | None = None
+    speed: float | None = None
+
+
+@dataclass(frozen=True)
+class CutIn:
+    """A scripted cut-in ([[cut_ins]]).
+
+    Attributes
+    ----------
+    time : float
+        When the manoeuvre starts [s].
+    at : float or None
+        Alternatively, start when the gap's follower reaches this arc length [m].
+    behind : int
+        The gap behind platoon member ``behind`` (1 = leader) is cut into.
+    vehicle : str
+        An existing scenario vehicle that cuts in; empty: latcosim adds a car on the
+        neighbouring lane beside the gap's middle, at the follower's speed.
+    duration : float
+        Duration of its lane change [s].
+    """
+
+    time: float = 0.0
+    behind: int = 1
+    vehicle: str = ""
+    duration: float = 3.0
+    at: float | None = None
+
+    def __post_init__(self):
+        if self.time < 0.0 or self.duration <= 0.0:
+            raise ValueError("cut_ins: time must not be negative and duration must be positive")
+        if self.behind < 1:
+            raise ValueError("cut_ins.behind counts platoon members from 1 (the leader)")
+
+
+@dataclass(frozen=True)
+class Flow:
+    """Background traffic on one route ([[traffic]]), driven by SUMO's own models.
+
+    Attributes
+    ----------
+    route : tuple of str
+        Edges; empty for random trips between random edges of the network.
+    vehicles_per_hour : float
+        Mean rate; departures are a Poisson process seeded by ``simulation.seed``.
+    begin, end : float
+        Time span of the departures [s]; ``end`` 0 means the run's time limit.
+    lane : str
+        SUMO's departLane ("random", "best", "free" or an index).
+    speed_factor : float
+        Mean desired speed relative to the speed limits (SUMO's speedFactor).
+    """
+
+    route: tuple[str, ...] = ()
+    vehicles_per_hour: float = 600.0
+    begin: float = 0.0
+    end: float = 0.0
+    lane: str = "best"
+    speed_factor: float = 1.0
+
+    def __post_init__(self):
+        if not self.vehicles_per_hour > 0.0:
+            raise ValueError("traffic.vehicles_per_hour must be positive")
+        if self.begin < 0.0 or (self.end and self.end < self.begin):
+            raise ValueError("traffic: need 0 <= begin <= end")
+        if not self.speed_factor > 0.0:
+            raise ValueError("traffic.speed_factor must be positive")
+
+
+@dataclass(frozen=True)
+class Removal:
+    """A platoon member taken out of the simulation ([[removals]]): its follower then follows
+    its predecessor.
+
+    Attributes
+    ----------
+    time : float
+        When [s].
+    member : int
+        Which member, counted from 1 (the leader) in the platoon as it started.
+    """
+
+    time: float = 0.0
+    member: int = 1
+
+    def __post_init__(self):
+        if self.time < 0.0 or self.member < 1:
+            raise ValueError("removals: time must not be negative and member counts from 1")

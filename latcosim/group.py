@@ -1,0 +1,158 @@
+"""One group of platoons during a run: its desired path, model state, controller, log.
+
+The co-simulation loop (:mod:`latcosim.cosim`) calls, every step, :meth:`Group.lateral` for
+steps 2-4 of the loop (project on the desired path, control law, bicycle model) with the
+speeds SUMO gave the group's vehicles, writes the poses it returns for all groups at once,
+and then calls :meth:`Group.after_step`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.base import Observation
+from controllers.registry import make_controller
+from latcosim import vehicle
+from latcosim.channel import Information
+from latcosim.config import Config
+from latcosim.path import DesiredPath, wrap_angle
+from latcosim.platoon import Plan, Platoon
+from latcosim.recorder import Recorder
+from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
+from latcosim.sumo import Simulation, VehicleLost
+from latcosim.surroundings import Surroundings
+from latcosim.tracking import error_rates
+
+TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
+
+
+class Group:
+    """Platoons on one desired path under one control law, steered in one set of arrays.
+
+    Parameters
+    ----------
+    config : Config
+        The group's config (see :func:`latcosim.fleet.group_configs`).
+    path, plan_, platoon :
+        Its desired path, plan and vehicles in SUMO.
+    platoon_numbers, index : ndarray
+        Per vehicle (leader first): the platoon it belongs to and its place in it (1 = its
+        leader).
+    number : int
+        The group's number in the run (0 first); it offsets the information channels' seed.
+    recorder : Recorder, optional
+        Where the per-step values go (default: an in-memory recorder).
+    """
+
+    def __init__(self, config: Config, path: DesiredPath, plan_: Plan, platoon: Platoon,
+                 platoon_numbers: np.ndarray, index: np.ndarray, number: int = 0,
+                 recorder: Recorder | None = None):
+        self.config, self.path, self.plan, self.platoon = config, path, plan_, platoon
+        self.number = number
+        p = config.vehicle
+        seed = config.simulation.seed + 1000 * number
+        self.controller = make_controller(config.controller, p, index == 1,
+                                          config.platoon.spacing,
+                                          Information(config.v2v, config.sensing, seed))
+        self.recorder = recorder or Recorder(platoon.ids, labels={"platoon": platoon_numbers,
+                                                                  "index": index})
+        self.surroundings = Surroundings(config, platoon.ids, path)
+        self.surroundings.events = platoon.events
+        self.surroundings.min_clearance = platoon.clearance
+        self.watch = bool(config.traffic or config.road.sumocfg)
+        self.neighbours = self.watch or bool(config.cut_ins)
+        self.previous: np.ndarray | None = None
+        self.max_time = config.simulation.max_time or (
+            (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
+
+    @property
+    def ids(self) -> list[str]:
+        """SUMO ids of the group's vehicles still in the run, leader first."""
+        return self.platoon.ids
+
+    def lateral(self, sim: Simulation, vx: np.ndarray, t: float):
+        """Steps 2-4 of the loop for SUMO's speeds ``vx`` [m/s] at time ``t`` [s]: errors,
+        steering, one step of the bicycle model; records the step and returns the new
+        front-bumper poses ``(x, y, SUMO angle)``."""
+        p, dt = self.config.vehicle, self.config.simulation.step
+        platoon = self.platoon
+        state = platoon.state
+        x, y, psi = state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI]
+        track = self.path.project(x, y, platoon.l)
+        e_heading = wrap_angle(psi - track.heading)
+        vy, r = state[:, vehicle.VY], state[:, vehicle.R]
+        rates = error_rates(track.e_lat, e_heading, track.curvature, vx, vy, r)
+        observation = Observation(
+            t=t, x=x, y=y, psi=psi, vx=vx, vy=vy, r=r, l=track.l, e_lat=track.e_lat,
+            e_heading=e_heading, e_lat_rate=rates.e_lat, e_heading_rate=rates.e_heading,
+            l_rate=rates.l, curvature=track.curvature,
+            visible=self.surroundings.visible(sim, x, y))
+        command = self.controller.steer(observation)
+        steer = np.minimum(np.maximum(command.steer, -p.max_steer), p.max_steer)
+        platoon.off_road |= np.abs(track.e_lat) > self.config.simulation.off_road_distance
+        self.recorder.record(t, {
+            "x": x, "y": y, "heading": psi, "speed": vx, "steer": steer, "l": track.l,
+            "e_lat": track.e_lat, "e_heading": e_heading, "vy": vy, "r": r,
+            "off_road": platoon.off_road, **command.columns}, platoon.rows)
+        platoon.l = track.l
+        # First-order hold: the steering ramps over the step with the slope of the last two
+        # commands (clipped at the end of the step to the steering limit).
+        if self.previous is None:
+            ramp = 0.0
+        else:
+            end = np.minimum(np.maximum(2.0 * steer - self.previous, -p.max_steer), p.max_steer)
+            ramp = (end - steer) / dt
+        self.previous = steer
+        platoon.state = vehicle.step(state, steer, vx, dt, p, ramp)
+        xf, yf = vehicle.front_bumper(platoon.state, p)
+        return xf, yf, vehicle.sumo_angle(platoon.state[:, vehicle.PSI])
+
+    def after_step(self, sim: Simulation, t: float, steps: int) -> None:
+        """Checks after SUMO's step: surroundings every step; clearance (with traffic or
+        cut-ins), cut-ins from the traffic and vehicles off SUMO's lanes every 10 steps; the
+        route horizon."""
+        platoon = self.platoon
+        self.surroundings.step(sim, t, platoon.l)
+        if steps % 10 == 0:
+            if self.neighbours:
+                self.surroundings.clearance(sim, self.config.vehicle.width,
+                                            self.config.vehicle.length)
+            if self.watch:
+                self.surroundings.watch_gaps(sim, t, platoon.l)
+            lost = np.array([lane == "" for lane in sim.lanes(platoon.ids)])
+            platoon.off_lane += lost
+            # Off SUMO's lanes for a whole second: off the road.
+            platoon.off_road |= platoon.off_lane_run(lost) >= 10
+        if steps % ROUTE_CHECK_STEPS == 0:
+            keep_routes(sim, platoon)
+
+    def leave(self, sim: Simulation, lost: VehicleLost, t: float, present: set[str]) -> None:
+        """Close the platoons around members SUMO no longer has (arrived, collided,
+        removed): each one's follower now follows its predecessor."""
+        platoon = self.platoon
+        for k in reversed([k for k, v in enumerate(platoon.ids) if v not in present]):
+            vid = platoon.ids[k]
+            platoon.events.append({"t": t, "l": float(platoon.l[k]), "vehicle": vid,
+                                   "kind": "member_left", "detail": str(lost)})
+            platoon.left.append(vid)
+            self.controller.relink(k)
+            platoon.remove(k)
+            if self.previous is not None:
+                self.previous = np.delete(self.previous, k)
+
+    def finished(self) -> bool:
+        """The group reached its plan's end."""
+        l = self.platoon.l
+        if not len(l):
+            return True
+        return bool(np.min(l) >= self.plan.finish) if self.plan.closed else \
+            bool(l[0] >= self.plan.finish)
+
+    def progress(self) -> float:
+        """Fraction of the plan done, 0 .. 1."""
+        plan_, l = self.plan, self.platoon.l
+        if not len(l):
+            return 1.0
+        begin = plan_.l0[-1] if plan_.closed else plan_.l0[0]
+        done = (np.min(l) if plan_.closed else l[0]) - begin
+        return float(np.clip(done / max(plan_.finish - begin, 1e-9), 0.0, 1.0))
