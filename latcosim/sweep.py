@@ -93,7 +93,8 @@ def _outcome(returncode: int, run_dir: Path) -> tuple[str, str]:
 def run_point(point: Point) -> dict:
     """Run one point in a fresh subprocess; returns its record (also ``done.json``).
 
-    The record: ``hash``, ``status``, ``error``, ``returncode``, ``wall_time_s``, ``host``.
+    The record: ``hash``, ``status``, ``error``, ``returncode``, ``wall_time_s``, and the
+    ``host`` and ``pid`` of the supervising process (this one, or a Dask worker).
     An interrupted run (SIGINT) gets status ``interrupted`` and no ``done.json``.
     """
     run_dir = Path(point.run_dir)
@@ -124,7 +125,8 @@ def run_point(point: Point) -> dict:
     except OSError as exc:
         returncode, status, error = -1, "failed", f"cannot start the run: {exc}"
     record = {"hash": point.hash, "status": status, "error": error, "returncode": returncode,
-              "wall_time_s": round(time.perf_counter() - start, 3), "host": platform.node()}
+              "wall_time_s": round(time.perf_counter() - start, 3), "host": platform.node(),
+              "pid": os.getpid()}
     if status != "interrupted":
         (run_dir / "done.json").write_text(json.dumps(record, indent=2) + "\n")
     return record
