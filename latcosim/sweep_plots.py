@@ -180,7 +180,7 @@ def plot_sweep(folder: Path, out_dir: Path | None = None) -> list[Path]:
     points = per_point(summary, keys)
     axes = keys[:2]
     cells = aggregate(points, axes)
-    rest = keys[2:] + (["seed"] if points["seed"].nunique() > 1 else [])
+    rest = keys[2:] + (["seeds"] if points["seed"].nunique() > 1 else [])
     written = []
     for y in OUTPUTS:
         if cells[f"max_ratio_{y}"].isna().all():

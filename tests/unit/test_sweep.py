@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -234,3 +235,50 @@ def test_summary_rows_per_vehicle_with_any_extra_columns(tmp_path):
     bad = table[table["hash"] == failed.hash].iloc[0]
     assert bad["status"] == "failed" and bad["error"] == "boom"
     assert pd.isna(bad["ratio_e_lat"]) and pd.isna(bad["max_ratio_e_lat"])
+
+
+def synthetic_sweep(folder: Path, keys: list[str]) -> Path:
+    """A sweep folder with two seeds per point; (8.0, -0.1) unstable in seed 2, (8.0, 0.0)
+    failed in both seeds."""
+    rows = []
+    for speed in (6.0, 8.0):
+        for k_lp in (-0.1, 0.0):
+            for seed in (1, 2):
+                failed = (speed, k_lp) == (8.0, 0.0)
+                ratio = 1.2 if (speed, k_lp, seed) == (8.0, -0.1, 2) else 0.6 + k_lp
+                digest = f"{speed}{k_lp}{seed}"
+                for index in (1, 2):
+                    rows.append({"platoon.speed": speed, "controller.k_lp": k_lp, "seed": seed,
+                                 "hash": digest, "status": "failed" if failed else "ok",
+                                 "index": index,
+                                 "ratio_e_lat": np.nan if failed or index == 1 else ratio,
+                                 "ratio_e": np.nan if failed or index == 1 else 0.9,
+                                 "string_stable_e_lat": None if failed else ratio < 1.0,
+                                 "string_stable_e": None if failed else True})
+    pd.DataFrame(rows).to_csv(folder / "sweep_summary.csv", index=False)
+    (folder / "sweep.json").write_text(json.dumps({"sweep": {"parameters": keys}}))
+    return folder
+
+
+def test_verdict_cells_aggregate_seeds_and_mark_failures(tmp_path):
+    from latcosim.sweep_plots import aggregate, per_point
+
+    summary = pd.read_csv(synthetic_sweep(tmp_path, []) / "sweep_summary.csv")
+    keys = ["platoon.speed", "controller.k_lp"]
+    cells = aggregate(per_point(summary, keys), keys).set_index(keys)
+    assert len(cells) == 4 and (cells["runs"] == 2).all()
+    assert cells.loc[("6.0", "-0.1"), "stable_e_lat"] == 1.0
+    assert cells.loc[("8.0", "-0.1"), "stable_e_lat"] == 0.5
+    assert cells.loc[("8.0", "-0.1"), "max_ratio_e_lat"] == 1.2
+    assert cells.loc[("8.0", "0.0"), "failed"] == 2
+    assert np.isnan(cells.loc[("8.0", "0.0"), "max_ratio_e_lat"])
+
+
+@pytest.mark.parametrize("keys, count", [(["platoon.speed", "controller.k_lp"], 2),
+                                         (["platoon.speed"], 2), ([], 2)])
+def test_plot_of_a_sweep_folder_writes_one_figure_per_output(tmp_path, keys, count):
+    from latcosim.sweep_plots import plot_sweep
+
+    written = plot_sweep(synthetic_sweep(tmp_path, keys))
+    assert [p.name for p in written] == ["verdict_e_lat.png", "verdict_e.png"][:count]
+    assert all(p.parent == tmp_path / "figures" and p.stat().st_size > 5_000 for p in written)
