@@ -93,7 +93,8 @@ def _outcome(returncode: int, run_dir: Path) -> tuple[str, str]:
 def run_point(point: Point) -> dict:
     """Run one point in a fresh subprocess; returns its record (also ``done.json``).
 
-    The record: ``hash``, ``status``, ``error``, ``returncode``, ``wall_time_s``, and the
+    The record: ``hash``, ``status``, ``error``, ``returncode``, ``started`` (Unix time
+    [s]), ``wall_time_s``, and the
     ``host`` and ``pid`` of the supervising process (this one, or a Dask worker).
     An interrupted run (SIGINT) gets status ``interrupted`` and no ``done.json``.
     """
@@ -107,7 +108,7 @@ def run_point(point: Point) -> dict:
     for override in point.overrides:
         command += ["--set", override]
     command += ["--out", str(run_dir), "--quiet"]
-    start = time.perf_counter()
+    start, started = time.perf_counter(), time.time()
     try:
         with open(run_dir / "stdout.txt", "w") as out, open(run_dir / "stderr.txt", "w") as err:
             process = subprocess.Popen(command, stdout=out, stderr=err, cwd=run_dir,
@@ -125,7 +126,8 @@ def run_point(point: Point) -> dict:
     except OSError as exc:
         returncode, status, error = -1, "failed", f"cannot start the run: {exc}"
     record = {"hash": point.hash, "status": status, "error": error, "returncode": returncode,
-              "wall_time_s": round(time.perf_counter() - start, 3), "host": platform.node(),
+              "started": round(started, 3), "wall_time_s": round(time.perf_counter() - start, 3),
+              "host": platform.node(),
               "pid": os.getpid()}
     if status != "interrupted":
         (run_dir / "done.json").write_text(json.dumps(record, indent=2) + "\n")
