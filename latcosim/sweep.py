@@ -94,8 +94,8 @@ def run_point(point: Point) -> dict:
     """Run one point in a fresh subprocess; returns its record (also ``done.json``).
 
     The record: ``hash``, ``status``, ``error``, ``returncode``, ``started`` (Unix time
-    [s]), ``wall_time_s``, and the
-    ``host`` and ``pid`` of the supervising process (this one, or a Dask worker).
+    [s]), ``wall_time_s``, and the ``host`` and ``pid`` of the supervising process (this
+    one, or a Dask worker).
     An interrupted run (SIGINT) gets status ``interrupted`` and no ``done.json``.
     """
     run_dir = Path(point.run_dir)
@@ -127,8 +127,7 @@ def run_point(point: Point) -> dict:
         returncode, status, error = -1, "failed", f"cannot start the run: {exc}"
     record = {"hash": point.hash, "status": status, "error": error, "returncode": returncode,
               "started": round(started, 3), "wall_time_s": round(time.perf_counter() - start, 3),
-              "host": platform.node(),
-              "pid": os.getpid()}
+              "host": platform.node(), "pid": os.getpid()}
     if status != "interrupted":
         (run_dir / "done.json").write_text(json.dumps(record, indent=2) + "\n")
     return record
@@ -159,9 +158,10 @@ def _run_local(points: list[Point], workers: int, on_record) -> bool:
     _STOP.clear()
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="latcosim-sweep")
     futures = [pool.submit(run_point, point) for point in points]
-    interrupted = False
+    handled, interrupted = set(), False
     try:
         for future in as_completed(futures):
+            handled.add(future)
             on_record(future.result())
     except KeyboardInterrupt:
         interrupted = True
@@ -169,7 +169,7 @@ def _run_local(points: list[Point], workers: int, on_record) -> bool:
             future.cancel()
         interrupt_running()
         for future in futures:
-            if not future.cancelled():
+            if future not in handled and not future.cancelled():
                 on_record(future.result())
     finally:
         pool.shutdown(wait=True, cancel_futures=True)

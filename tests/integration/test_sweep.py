@@ -135,11 +135,12 @@ def test_an_interrupted_sweep_resumes_with_what_is_left(tmp_path):
     while not done(out) and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.2)
     process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=120)
+    stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr and "interrupted" in stderr
     first = done(out)
     assert 1 <= len(first) < 3
+    assert f"{len(first)} ran, 0 skipped" in stdout
     summary = pd.read_csv(out / "sweep_summary.csv")
     assert set(summary["hash"]) == set(first)  # what finished, and only that
     mtimes = {h: (out / "runs" / h / "done.json").stat().st_mtime_ns for h in first}
