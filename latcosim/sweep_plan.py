@@ -180,10 +180,10 @@ def _flatten(table: dict, where: str, prefix: str = "") -> list[tuple[str, Any]]
             items += _flatten(value, where, f"{dotted}.")
             continue
         parts = dotted.split(".")
-        if "=" in dotted or any(not p.strip() for p in parts) or len(parts) < 2:
+        if "=" in dotted or any(not p.strip() for p in parts):
             raise ConfigError(f"{where}: '{dotted}' is not a dotted config key "
                               "(section.key, e.g. \"platoon.speed\")")
-        if parts[0] == "output" and parts[1] == "directory":
+        if parts[:2] == ["output", "directory"]:
             raise ConfigError(f"{where}: output.directory is chosen by the sweep "
                               "(out/runs/<hash>): use out")
         items.append((dotted, _freeze(value)))

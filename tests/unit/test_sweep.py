@@ -75,6 +75,15 @@ def test_without_grid_or_points_the_sweep_is_the_base(tmp_path):
     assert points[0].seed == configuration.load_file(BASE).simulation.seed
 
 
+def test_a_top_level_list_key_can_be_swept(tmp_path):
+    body = '[grid]\ncut_ins = [[], [{time = 3.0, behind = 2}]]'
+    points = expand(load_sweep(sweep_file(tmp_path, body)))
+    configs = [configuration.load_file(p.base, list(p.overrides)) for p in points]
+    assert [len(c.cut_ins) for c in configs] == [0, 1] and configs[1].cut_ins[0].behind == 2
+    cells = [render(dict(p.params)["cut_ins"]) for p in points]
+    assert cells[0] == "[]" and cells[1].startswith("[{ time = 3.0, behind = 2")
+
+
 def test_unquoted_dotted_keys_are_the_same_keys(tmp_path):
     quoted = expand(load_sweep(sweep_file(tmp_path, '[grid]\n"platoon.speed" = [6.0, 8.0]')))
     bare = expand(load_sweep(sweep_file(tmp_path, "[grid]\nplatoon.speed = [6.0, 8.0]")))
@@ -136,7 +145,8 @@ def test_relative_paths_resolve_against_the_sweep_file(tmp_path):
     ("seeds = [1, 1]", "seeds"),
     ("seeds = [1.5]", "seeds"),
     ("seeds = [1]\n[grid]\n\"simulation.seed\" = [3]", "simulation.seed"),
-    ("[grid]\nspeed = [6.0]", "'speed' is not a dotted config key"),
+    ("[grid]\n\"platoon..speed\" = [6.0]", "'platoon..speed' is not a dotted config key"),
+    ("[grid]\nspeed = [6.0]", "unknown config key 'speed'"),
     ("[grid]\n\"output.directory\" = [\"x\"]", "output.directory"),
     ("[grid]\n\"platoon.speed\" = [6.0]\n[set]\n\"platoon.speed\" = 8.0", "both [grid] and [set]"),
     ("points = 3", "points"),
