@@ -152,7 +152,14 @@ def _plot(args) -> int:
     if (args.results / "sweep_summary.csv").is_file():
         from latcosim.sweep_plots import plot_sweep
 
-        for path in plot_sweep(args.results, args.out):
+        try:
+            written = plot_sweep(args.results, args.out)
+        except (KeyError, ValueError) as exc:
+            raise LatcosimError(f"cannot read {args.results / 'sweep_summary.csv'}: "
+                                f"{type(exc).__name__} {exc}") from None
+        if not written:
+            raise LatcosimError(f"nothing to plot in {args.results}: no point has results")
+        for path in written:
             print(path)
         return 0
     try:

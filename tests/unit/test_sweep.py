@@ -292,3 +292,14 @@ def test_plot_of_a_sweep_folder_writes_one_figure_per_output(tmp_path, keys, cou
     written = plot_sweep(synthetic_sweep(tmp_path, keys))
     assert [p.name for p in written] == ["verdict_e_lat.png", "verdict_e.png"][:count]
     assert all(p.parent == tmp_path / "figures" and p.stat().st_size > 5_000 for p in written)
+
+
+@pytest.mark.parametrize("table, needle", [("a,b\n", "no point has results"),
+                                           ("a,b\n1,2\n", "cannot read")])
+def test_plot_of_a_broken_sweep_folder_is_one_line(tmp_path, capsys, table, needle):
+    from latcosim.cli import main
+
+    (tmp_path / "sweep_summary.csv").write_text(table)
+    assert main(["plot", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
