@@ -10,10 +10,10 @@ import pandas as pd
 from latcosim import __version__
 from latcosim.config import Config, to_dict
 from latcosim.events import counts as event_counts
-from latcosim.events import events_table, fallback_time
+from latcosim.events import derived_events, events_table, fallback_time
 from latcosim.group import TRAJECTORY_COLUMNS, Group
-from latcosim.metrics import on_arc_length_grid, string_stable, summarise
-from latcosim.results import Results
+from latcosim.metrics import on_arc_length_grid, string_stable, summarise_parts
+from latcosim.results import LazyTable, Results
 
 
 def assemble(config: Config, groups: list[Group], complete: bool, message: str,
@@ -22,13 +22,18 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
     import numpy
     import scipy
 
-    parts = [_group_tables(config, g, complete) for g in groups]
+    names = []
+    for g in groups:
+        g.recorder.flush()
+        names += [n for n in TRAJECTORY_COLUMNS + g.recorder.names if n not in names]
+    parts = [_group_tables(config, g, complete, names) for g in groups]
     several = len(groups) > 1
     paths = [g.path.to_frame().assign(group=k + 1) if several else g.path.to_frame()
              for k, g in enumerate(groups)]
-    trajectory = _concat([p["trajectory"] for p in parts])
-    events = _concat([p["events"] for p in parts])
-    errors = _concat([p["errors"] for p in parts])
+    trajectory = _chain([p["trajectory"] for p in parts])
+    events = _concat([p["events"] for p in parts]).sort_values(
+        ["t", "vehicle"], kind="stable").reset_index(drop=True)
+    errors = _chain([p["errors"] for p in parts])
     summary = _concat([p["summary"] for p in parts])
     platoons = [info for p in parts for info in p["platoons"]]
     verdicts = [info["string_stable"] for info in platoons if info["string_stable"]]
@@ -58,7 +63,7 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
         "off_road_rule": "|e_lat| > simulation.off_road_distance, or off SUMO's lanes for 1 s",
         "route_repairs": sum(g.platoon.route_repairs for g in groups),
         "events": event_counts(events),
-        "fallback_time_s": fallback_time(trajectory, config.simulation.step),
+        "fallback_time_s": _merge([p["fallback"] for p in parts]),
         "off_lane_checks": {v: int(n) for g in groups
                             for v, n in zip(g.platoon.ids, g.platoon.off_lane) if n},
         "window": parts[0]["window"],
@@ -70,6 +75,23 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
     return Results(_concat(paths), trajectory, errors, summary, meta, events)
 
 
+def _chain(tables: list) -> LazyTable:
+    """One lazy table of the groups' tables, one after another."""
+    def parts():
+        for table in tables:
+            yield from (table.parts() if isinstance(table, LazyTable) else
+                        ([table] if len(table) else []))
+    return LazyTable(parts)
+
+
+def _merge(dicts: list[dict]) -> dict:
+    out: dict = {}
+    for d in dicts:
+        for kind, values in d.items():
+            out.setdefault(kind, {}).update(values)
+    return out
+
+
 def _concat(frames: list[pd.DataFrame]) -> pd.DataFrame:
     frames = [f for f in frames if f is not None]
     if len(frames) == 1:
@@ -77,28 +99,48 @@ def _concat(frames: list[pd.DataFrame]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def _group_tables(config: Config, group: Group, complete: bool) -> dict:
-    """Trajectory, events, errors on the arc-length grid, summary and per-platoon verdicts
-    of one group."""
-    trajectory = group.recorder.to_frame(TRAJECTORY_COLUMNS)
-    events = events_table(group.platoon.events, trajectory,
-                          getattr(group.path, "lane_width", 3.2), config.vehicle.width)
+GRID_INPUTS = ["l", "e_lat", "e_heading", "steer", "speed"]
+EVENT_INPUTS = ["l", "e_lat", "v2v_valid", "sensing_valid"]
+
+
+def _group_tables(config: Config, group: Group, complete: bool, names: list[str]) -> dict:
+    """Trajectory (lazy), events, errors on the arc-length grid (lazy), summary and
+    per-platoon verdicts of one group, reading one vehicle's log at a time."""
+    recorder = group.recorder
+    recorder.flush()
+    trajectory = LazyTable(lambda: recorder.frames(TRAJECTORY_COLUMNS, names))
+    lane_width = getattr(group.path, "lane_width", 3.2)
+    inputs = [c for c in EVENT_INPUTS if c in recorder.names]
+    logged, fallback = list(group.platoon.events), {}
+    for log in recorder.frames([], inputs):
+        if len(log):
+            logged += derived_events(log, lane_width, config.vehicle.width)
+            for kind, seconds in fallback_time(log, config.simulation.step).items():
+                fallback.setdefault(kind, {}).update(seconds)
+    events = events_table(logged, pd.DataFrame(), lane_width, config.vehicle.width)
     start, end = group.plan.window
-    if group.recorder.steps == 0:
-        empty = trajectory.iloc[0:0]
-        return {"trajectory": trajectory, "events": events, "errors": empty, "summary": empty,
-                "window": {"start": start, "end": start}, "platoons": []}
-    finished = trajectory[~trajectory["vehicle"].isin(group.platoon.left)]
-    reached = finished.groupby("vehicle")["l"].max().min()
+    empty = {"trajectory": trajectory, "events": events, "errors": pd.DataFrame(),
+             "summary": pd.DataFrame(), "window": {"start": start, "end": start},
+             "platoons": [], "fallback": fallback}
+    if recorder.steps == 0:
+        return empty
+    left = set(group.platoon.left)
+    kept = [k for k, v in enumerate(recorder.ids) if v not in left]
+    reached = min((np.nanmax(recorder.store.column("l", k)) for k in kept), default=start)
     end = float(min(end, reached))
+    if not end > start:
+        return empty
     spacing = config.output.grid_spacing
     grid = start + spacing * np.arange(int(np.floor((end - start) / spacing + 1e-9)) + 1)
-    errors = on_arc_length_grid(finished, grid) if end > start else trajectory.iloc[0:0]
-    summary = summarise(errors) if end > start else errors
-    if len(summary):
-        summary["min_lateral_clearance"] = summary["vehicle"].map(group.platoon.clearance)
+
+    def errors_parts():
+        for k in kept:
+            yield on_arc_length_grid(recorder.vehicle_frame(k, [], GRID_INPUTS), grid)
+
+    summary = summarise_parts(errors_parts())
+    summary["min_lateral_clearance"] = summary["vehicle"].map(group.platoon.clearance)
     platoons = []
-    for number, part in (summary.groupby("platoon", sort=True) if len(summary) else ()):
+    for number, part in summary.groupby("platoon", sort=True):
         platoons.append({
             "platoon": int(number), "group": group.number + 1,
             "strategy": group.config.controller.strategy,
@@ -108,5 +150,5 @@ def _group_tables(config: Config, group: Group, complete: bool) -> dict:
         })
     window = {"start": start, "end": end,
               "full_lap": bool(group.plan.closed and complete)}
-    return {"trajectory": trajectory, "events": events, "errors": errors, "summary": summary,
-            "window": window, "platoons": platoons}
+    return {"trajectory": trajectory, "events": events, "errors": LazyTable(errors_parts),
+            "summary": summary, "window": window, "platoons": platoons, "fallback": fallback}

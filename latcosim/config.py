@@ -184,6 +184,9 @@ class SimulationConfig:
         flagged off-road.
     stop_off_road : bool
         End the run (as incomplete) when a vehicle goes off-road, instead of continuing.
+    laps : int
+        Laps of a circuit to drive (the L2 window spans all of them); long runs stream their
+        log to disk, so their memory stays bounded.
     max_time : float
         Time limit [s]; 0 derives it from the path length and speed.
     gui : bool
@@ -201,6 +204,7 @@ class SimulationConfig:
     sigma: float = 0.0
     off_road_distance: float = 4.0
     stop_off_road: bool = False
+    laps: int = 1
     max_time: float = 0.0
     gui: bool = False
     vehicle_class: str = "passenger"
@@ -211,6 +215,8 @@ class SimulationConfig:
             raise ValueError(f"simulation.step must be in (0, 1] s, got {self.step}")
         if not 0.0 <= self.sigma <= 1.0:
             raise ValueError(f"simulation.sigma must be in [0, 1], got {self.sigma}")
+        if self.laps < 1:
+            raise ValueError(f"simulation.laps must be at least 1, got {self.laps}")
         if self.max_time < 0.0:
             raise ValueError("simulation.max_time must not be negative")
 

@@ -88,6 +88,10 @@ class Flow:
         SUMO's departLane ("random", "best", "free" or an index).
     speed_factor : float
         Mean desired speed relative to the speed limits (SUMO's speedFactor).
+    initial : int
+        Vehicles already on the road at ``begin``: SUMO puts them at random free places
+        along the route (random lanes), so a run starts in traffic instead of waiting for
+        the flow to fill the road. Needs a ``route``.
     """
 
     route: tuple[str, ...] = ()
@@ -96,8 +100,13 @@ class Flow:
     end: float = 0.0
     lane: str = "best"
     speed_factor: float = 1.0
+    initial: int = 0
 
     def __post_init__(self):
+        if self.initial < 0:
+            raise ValueError("traffic.initial must not be negative")
+        if self.initial and not self.route:
+            raise ValueError("traffic.initial needs a traffic.route to place the vehicles on")
         if not self.vehicles_per_hour > 0.0:
             raise ValueError("traffic.vehicles_per_hour must be positive")
         if self.begin < 0.0 or (self.end and self.end < self.begin):

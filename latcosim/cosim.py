@@ -76,7 +76,8 @@ def run(config: Config, progress: bool = True) -> Results:
     configs = group_configs(config)
     if config.platoon.source == "insert":
         paths = [build_path(g) for g in configs]
-        plans = [plan(path, g.platoon, g.vehicle.length) for g, path in zip(configs, paths)]
+        plans = [plan(path, g.platoon, g.vehicle.length, g.simulation.laps)
+                 for g, path in zip(configs, paths)]
     sim = start_simulation(config, configs)
     message, complete, steps, groups = "", False, 0, []
     try:
@@ -137,8 +138,10 @@ def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPat
     return groups
 
 
-def loop(sim: Simulation, groups: list[Group], progress: bool = False) -> int:
-    """Step until every group reached its plan's end; returns the number of steps.
+def loop(sim: Simulation, groups: list[Group], progress: bool = False,
+         max_steps: int | None = None) -> int:
+    """Step until every group reached its plan's end (or for ``max_steps`` steps); returns
+    the number of steps.
 
     SUMO is read and written once per step for the vehicles of all groups; each group's
     lateral work runs vectorised over its vehicles.
@@ -175,6 +178,8 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False) -> int:
             steps += 1
             for group in active:
                 group.after_step(sim, t, steps)
+            if steps == max_steps:
+                return steps
             if steps % 10 == 0:
                 if stop_off_road and any(g.platoon.off_road.any() for g in active):
                     return steps

@@ -61,6 +61,13 @@ def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
     routes = []
     for i, vid in enumerate(ids):
         place = sim.road_position(xf[i], yf[i])
+        ahead = 0.0
+        while place.edge.startswith(":") and ahead < 50.0:
+            # In a junction: SUMO inserts a vehicle whole on a normal edge, so it enters
+            # a little farther on and its first pose write moves it back.
+            ahead += 0.25
+            point = path.at(plan_.l0[i] + p.cg_to_front_bumper + ahead)
+            place = sim.road_position(float(point.x), float(point.y))
         edges = vehicle_route(config.road.route, place.edge, plan_.closed, laps)
         routes.append(tuple(edges))
         sim.add_vehicle(vid, edges[:ROUTE_HORIZON], type_id, place.lane, place.pos,

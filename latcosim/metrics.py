@@ -29,18 +29,20 @@ def _keys(table: pd.DataFrame) -> list[str]:
 def on_arc_length_grid(trajectory: pd.DataFrame, grid: np.ndarray) -> pd.DataFrame:
     """Interpolate each vehicle's log at the arc lengths ``grid`` [m].
 
-    Returns the tidy table ``vehicle, [platoon,] index, l, e_lat, e_heading, steer, speed,
-    t``; values outside a vehicle's recorded arc-length range are NaN.
+    Returns the tidy table ``vehicle, index, l, e_lat, e_heading, steer, speed, t[,
+    platoon]``; values outside a vehicle's recorded arc-length range are NaN.
     """
     frames = []
     keys = _keys(trajectory)
     for key, log in trajectory.groupby(keys + ["vehicle"], sort=True):
         l = log["l"].to_numpy()
         keep = monotone_rows(l)
-        columns = {"vehicle": key[-1], **dict(zip(keys, key[:-1])), "l": grid}
+        labels = dict(zip(keys, key[:-1]))
+        columns = {"vehicle": key[-1], "index": labels.pop("index"), "l": grid}
         for name in GRID_COLUMNS:
             columns[name] = np.interp(grid, l[keep], log[name].to_numpy()[keep],
                                       left=np.nan, right=np.nan)
+        columns.update(labels)
         frames.append(pd.DataFrame(columns))
     return pd.concat(frames, ignore_index=True)
 
@@ -50,28 +52,49 @@ def l2_norm(values: np.ndarray, l: np.ndarray) -> float:
     return float(np.sqrt(np.trapezoid(values**2, l)))
 
 
-def summarise(errors: pd.DataFrame) -> pd.DataFrame:
-    """Per-vehicle norms on the grid: ``vehicle, [platoon,] index, l2_e_lat, l2_e,
-    max_abs_e_lat, ratio_e_lat, ratio_e`` (ratios: this vehicle's norm over its predecessor's
+def summarise_parts(parts) -> pd.DataFrame:
+    """:func:`summarise` of an errors table given in parts (each whole vehicles), one part
+    in memory at a time."""
+    rows = [summarise(part, ratios=False) for part in parts if len(part)]
+    if not rows:
+        return pd.DataFrame()
+    return with_ratios(pd.concat(rows, ignore_index=True))
+
+
+def summarise(errors: pd.DataFrame, ratios: bool = True) -> pd.DataFrame:
+    """Per-vehicle norms on the grid: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat,
+    ratio_e_lat, ratio_e[, platoon]`` (ratios: this vehicle's norm over its predecessor's
     in its platoon; NaN for leaders)."""
     rows = []
     keys = _keys(errors)
     for key, e in errors.groupby(keys + ["vehicle"], sort=True):
         l = e["l"].to_numpy()
         e_lat, e_heading = e["e_lat"].to_numpy(), e["e_heading"].to_numpy()
+        labels = dict(zip(keys, key[:-1]))
         rows.append({
             "vehicle": key[-1],
-            **dict(zip(keys, key[:-1])),
+            "index": labels.pop("index"),
             "l2_e_lat": l2_norm(e_lat, l),
             "l2_e": float(np.sqrt(l2_norm(e_lat, l) ** 2 + l2_norm(e_heading, l) ** 2)),
             "max_abs_e_lat": float(np.max(np.abs(e_lat))),
+            **labels,
         })
     summary = pd.DataFrame(rows)
+    return with_ratios(summary) if ratios else summary
+
+
+def with_ratios(summary: pd.DataFrame) -> pd.DataFrame:
+    """Add ``ratio_e_lat, ratio_e``: each vehicle's norm over its predecessor's in its
+    platoon (rows in platoon order)."""
+    keys = _keys(summary)
+    summary = summary.sort_values(keys, kind="stable").reset_index(drop=True)
     before = (summary.groupby("platoon", sort=False) if "platoon" in summary
               else summary)[["l2_e_lat", "l2_e"]].shift(1)
     summary["ratio_e_lat"] = summary["l2_e_lat"] / before["l2_e_lat"]
     summary["ratio_e"] = summary["l2_e"] / before["l2_e"]
-    return summary
+    last = [c for c in summary.columns if c != "platoon"] + (
+        ["platoon"] if "platoon" in summary else [])
+    return summary[last]
 
 
 def string_stable(summary: pd.DataFrame) -> dict[str, bool]:

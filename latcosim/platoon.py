@@ -53,9 +53,10 @@ def offsets(platoon: PlatoonConfig) -> np.ndarray:
             + platoon.spacing * np.arange(n)[None, :]).reshape(-1)
 
 
-def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float) -> Plan:
+def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float,
+         laps: int = 1) -> Plan:
     """Initial arc lengths, L2 window and end condition for the ``platoon.count`` platoons of
-    ``platoon`` on ``path``."""
+    ``platoon`` on ``path`` (``laps`` laps of a circuit)."""
     behind = offsets(platoon)
     margin = 2.0
     if path.closed:
@@ -67,7 +68,10 @@ def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float) -> Pl
                 f"is longer than the circuit ({path.length:.0f} m): use fewer vehicles or a "
                 "smaller spacing"
             )
-        return Plan(l0=l0, window=(0.0, path.length), finish=path.length + margin, closed=True)
+        return Plan(l0=l0, window=(0.0, laps * path.length),
+                    finish=laps * path.length + margin, closed=True)
+    if laps > 1:
+        raise LatcosimError("simulation.laps > 1 needs a circuit: the route is open")
     return plan_from(path, vehicle_length + platoon.start + behind[::-1], vehicle_length)
 
 

@@ -1,13 +1,26 @@
-"""In-memory log of a run: per-step values of every platoon vehicle, grown in chunks."""
+"""The log of a run: per-step values of every platoon vehicle, in blocks handed to a store.
+
+The recorder fills a block of a fixed number of steps in memory (about 2^17 values per
+column, at most 8192 steps) and hands every full block to its :class:`VehicleStore`, which
+keeps the first block in memory and spills everything to disk once a run outgrows it: the
+memory a run holds stays bounded however long it runs.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
+from latcosim.store import VehicleStore
+
+
+def block_steps(vehicles: int) -> int:
+    """Steps per block for ``vehicles`` vehicles: about 2^17 values per column."""
+    return int(min(max(2**17 // max(vehicles, 1), 256), 8192))
+
 
 class Recorder:
-    """Collects named per-vehicle arrays step by step and turns them into a tidy table.
+    """Collects named per-vehicle arrays step by step and turns them into tidy tables.
 
     Parameters
     ----------
@@ -15,66 +28,106 @@ class Recorder:
         Vehicle ids, leader first.
     labels : dict of arrays, optional
         Per-vehicle labels of the table (default ``index`` 1, 2, ...).
-    chunk : int
-        Steps allocated at a time.
+    chunk : int, optional
+        Steps per block (default :func:`block_steps`).
     """
 
     def __init__(self, ids: list[str], labels: dict[str, np.ndarray] | None = None,
-                 chunk: int = 8192):
+                 chunk: int | None = None):
         self.ids = list(ids)
         self.labels = {"index": np.arange(1, len(self.ids) + 1)} if labels is None else {
             name: np.asarray(values) for name, values in labels.items()}
-        self.chunk = chunk
+        self.chunk = chunk or block_steps(len(self.ids))
+        self.store = VehicleStore(len(self.ids))
         self.steps = 0
-        self._t = np.empty(chunk)
+        self._filled = 0
+        self._t = np.empty(self.chunk)
         self._columns: dict[str, np.ndarray] = {}
 
     def record(self, t: float, values: dict[str, np.ndarray],
                rows: list[int] | None = None) -> None:
         """Store one step: time ``t`` [s] and arrays over vehicles (over the vehicles
         ``rows`` only, if given: the others, which left the platoon, stay NaN)."""
-        k = self.steps
-        if k == len(self._t):
-            self._t = np.concatenate((self._t, np.empty(self.chunk)))
-            for name, array in self._columns.items():
-                grown = np.full((len(self._t), len(self.ids)), np.nan, dtype=array.dtype)
-                grown[:k] = array[:k]
-                self._columns[name] = grown
+        k = self._filled
+        if k == self.chunk:
+            self.flush()
+            k = 0
         self._t[k] = t
+        every = rows is None or len(rows) == len(self.ids)
         for name, value in values.items():
             array = self._columns.get(name)
             if array is None:
-                dtype = bool if np.asarray(value).dtype == bool else float
-                fill = False if dtype is bool else np.nan
-                array = np.full((len(self._t), len(self.ids)), fill, dtype=dtype)
+                array = self._new_block(np.asarray(value).dtype == bool)
                 self._columns[name] = array
-            if rows is None or len(rows) == len(self.ids):
+            if every:
                 array[k] = value
             else:
                 array[k, rows] = value
-        self.steps = k + 1
+        self._filled = k + 1
+        self.steps += 1
+
+    def _new_block(self, boolean: bool) -> np.ndarray:
+        if boolean:
+            return np.zeros((self.chunk, len(self.ids)), dtype=bool)
+        return np.full((self.chunk, len(self.ids)), np.nan)
+
+    def flush(self) -> None:
+        """Hand the steps recorded since the last flush to the store."""
+        k = self._filled
+        if k == 0:
+            return
+        blocks = {"t": np.repeat(self._t[:k, None], len(self.ids), axis=1)}
+        blocks.update({name: array[:k] for name, array in self._columns.items()})
+        self.store.append(blocks)
+        for array in self._columns.values():
+            array[:k] = False if array.dtype == bool else np.nan
+        self._filled = 0
+
+    @property
+    def names(self) -> list[str]:
+        """Recorded column names (``t`` not included)."""
+        return list(self._columns)
 
     def column(self, name: str) -> np.ndarray:
         """Recorded values of ``name`` as a (steps x vehicles) array."""
-        return self._columns[name][: self.steps]
+        self.flush()
+        return np.stack([self.store.column(name, k) for k in range(len(self.ids))], axis=1)
 
     @property
     def times(self) -> np.ndarray:
         """Recorded times [s]."""
-        return self._t[: self.steps]
+        self.flush()
+        return self.store.column("t", 0) if self.ids else np.empty(0)
+
+    def vehicle_frame(self, k: int, order: list[str], names: list[str] | None = None
+                      ) -> pd.DataFrame:
+        """Tidy table of vehicle ``k`` (0-based): ``t, vehicle, index``, the columns
+        ``names`` (default: ``order`` first, then every other recorded column), then the
+        other labels."""
+        self.flush()
+        if names is None:
+            names = [c for c in order if c in self._columns]
+            names += [c for c in self._columns if c not in names]
+        t = self.store.column("t", k) if self.steps else np.empty(0)
+        data = {"t": t, "vehicle": np.full(len(t), self.ids[k], dtype=object)}
+        if "index" in self.labels:
+            data["index"] = np.full(len(t), self.labels["index"][k])
+        for name in names:
+            data[name] = self.store.column(name, k)
+        # Further labels (``platoon``) come last, so the contract's column order stays.
+        for label, values in self.labels.items():
+            data.setdefault(label, np.full(len(t), values[k]))
+        return pd.DataFrame(data)
+
+    def frames(self, order: list[str], names: list[str] | None = None):
+        """:meth:`vehicle_frame` of every vehicle, leader first."""
+        for k in range(len(self.ids)):
+            yield self.vehicle_frame(k, order, names)
 
     def to_frame(self, order: list[str]) -> pd.DataFrame:
-        """Tidy table, one row per step and vehicle: ``t, vehicle``, the labels (``platoon,
-        index``), then ``order`` and any further recorded columns."""
-        n = self.steps
-        data = {
-            "t": np.repeat(self.times, len(self.ids)),
-            "vehicle": np.tile(np.array(self.ids, dtype=object), n),
-        }
-        for name, values in self.labels.items():
-            data[name] = np.tile(values, n)
-        names = [c for c in order if c in self._columns]
-        names += [c for c in self._columns if c not in names]
-        for name in names:
-            data[name] = self.column(name).reshape(-1)
-        return pd.DataFrame(data)
+        """Tidy table of all vehicles, one row per step and vehicle (vehicle after vehicle,
+        each in time order)."""
+        frames = list(self.frames(order))
+        if not frames:
+            return pd.DataFrame({"t": [], "vehicle": []})
+        return pd.concat(frames, ignore_index=True)

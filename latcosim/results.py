@@ -8,18 +8,26 @@ Files written by :meth:`Results.export` (a contract: names and units stay):
   e_lat, e_heading`` every step, plus ``vy, r, off_road`` and the control law's columns
   (FF followers: ``e_lat_ref, e_heading_ref, curvature_ref`` against the recorded path;
   LFP: ``u_l, v2v_valid``);
-- ``path.csv``: ``l, x, y, heading, curvature`` of the desired path (one lap on a circuit);
+- ``path.csv``: ``l, x, y, heading, curvature`` of the desired path (one lap on a circuit;
+  with several groups of platoons on their own paths, a ``group`` column);
 - ``summary.csv``: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat, ratio_e_lat, ratio_e``;
 - ``events.csv``: ``t, l, vehicle, kind, detail`` (cut-ins, collisions, fallbacks, lane
   departures, members that left: :mod:`latcosim.events`), counts per kind in ``meta.json``;
-- ``meta.json``: resolved config, versions, window, verdict, ``complete``; and
+- ``meta.json``: resolved config, versions, window, verdict, ``complete`` (with several
+  platoons, ``platoons`` lists each one's verdict); and
   ``config.toml``, the resolved config, runnable again with ``latcosim run``.
+
+Every long table ends with a ``platoon`` column: the platoons of a run are numbered from 1,
+and ``index`` is a vehicle's place in its platoon (1 = its leader). Rows run vehicle after vehicle, each in time (or arc-length)
+order. The long tables are written with pyarrow's CSV writer one vehicle at a time, so an
+export needs memory for one vehicle's rows (booleans as ``true``/``false``, missing values
+empty).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pandas as pd
@@ -28,25 +36,90 @@ import tomli_w
 from latcosim.exceptions import LatcosimError
 
 
-@dataclass
+class LazyTable:
+    """A table produced in parts (one per vehicle) on demand: :meth:`frame` joins them
+    (cached), :meth:`to_csv` streams them to a file."""
+
+    def __init__(self, parts: Callable[[], Iterator[pd.DataFrame]]):
+        self._parts = parts
+        self._frame: pd.DataFrame | None = None
+
+    def parts(self) -> Iterator[pd.DataFrame]:
+        """The parts, in order."""
+        if self._frame is not None:
+            yield self._frame
+        else:
+            yield from self._parts()
+
+    def frame(self) -> pd.DataFrame:
+        """The whole table."""
+        if self._frame is None:
+            parts = list(self._parts())
+            self._frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+        return self._frame
+
+
+def write_csv(parts, file: Path) -> int:
+    """Write DataFrames with equal columns to one CSV file (pyarrow, unquoted); returns the
+    number of rows."""
+    import pyarrow as pa
+    from pyarrow import csv
+
+    rows, writer, schema = 0, None, None
+    options = csv.WriteOptions(quoting_style="none", include_header=False)
+    with open(file, "wb") as out:
+        try:
+            for part in parts:
+                table = pa.Table.from_pandas(part, preserve_index=False)
+                if writer is None:
+                    schema = table.schema
+                    out.write((",".join(schema.names) + "\n").encode())
+                    writer = csv.CSVWriter(out, schema, write_options=options)
+                writer.write_table(table.cast(schema) if table.schema != schema else table)
+                rows += len(part)
+        finally:
+            if writer is not None:
+                writer.close()
+    if writer is None:
+        pd.DataFrame().to_csv(file, index=False)
+    return rows
+
+
+def _frame(table) -> pd.DataFrame:
+    return table.frame() if isinstance(table, LazyTable) else table
+
+
+def _parts(table):
+    return table.parts() if isinstance(table, LazyTable) else [table]
+
+
 class Results:
     """Tables and metadata of one run.
 
     Attributes
     ----------
-    path, trajectory, errors, summary : DataFrame
-        See the module docstring for the columns.
+    path, trajectory, errors, summary, events : DataFrame
+        See the module docstring for the columns (``trajectory`` and ``errors`` may be
+        produced lazily, one vehicle at a time, and are joined on first access).
     meta : dict
         JSON-serialisable metadata (``config``, ``versions``, ``window``,
         ``string_stable``, ``complete``, ``message``, ...).
     """
 
-    path: pd.DataFrame
-    trajectory: pd.DataFrame
-    errors: pd.DataFrame
-    summary: pd.DataFrame
-    meta: dict
-    events: pd.DataFrame | None = None
+    def __init__(self, path: pd.DataFrame, trajectory, errors, summary: pd.DataFrame,
+                 meta: dict, events: pd.DataFrame | None = None):
+        self.path, self.summary, self.meta, self.events = path, summary, meta, events
+        self._trajectory, self._errors = trajectory, errors
+
+    @property
+    def trajectory(self) -> pd.DataFrame:
+        """Every step of every vehicle."""
+        return _frame(self._trajectory)
+
+    @property
+    def errors(self) -> pd.DataFrame:
+        """Errors on the common arc-length grid."""
+        return _frame(self._errors)
 
     @property
     def complete(self) -> bool:
@@ -61,8 +134,8 @@ class Results:
         except OSError as exc:
             raise LatcosimError(f"cannot create results folder {directory}: {exc.strerror}") from None
         self.path.to_csv(directory / "path.csv", index=False)
-        self.trajectory.to_csv(directory / "trajectory.csv", index=False)
-        self.errors.to_csv(directory / "errors.csv", index=False)
+        write_csv(_parts(self._trajectory), directory / "trajectory.csv")
+        write_csv(_parts(self._errors), directory / "errors.csv")
         self.summary.to_csv(directory / "summary.csv", index=False)
         if self.events is not None:
             self.events.to_csv(directory / "events.csv", index=False)

@@ -20,8 +20,9 @@ SENSING_LOOKAHEAD = 250.0
 
 
 def add_traffic(sim: Simulation, config: Config, net_edges: list[str], horizon: float) -> int:
-    """Schedule the background flows of ``config.traffic`` (Poisson departures, seeded);
-    returns the number of vehicles. Random trips pick origin and destination edges among
+    """Schedule the background flows of ``config.traffic`` (Poisson departures, seeded,
+    after the ``initial`` vehicles placed along the route at its begin); returns the number
+    of vehicles. Random trips pick origin and destination edges among
     ``net_edges`` and let SUMO find the route."""
     rng = np.random.default_rng(config.simulation.seed + 104729)
     count = 0
@@ -29,6 +30,10 @@ def add_traffic(sim: Simulation, config: Config, net_edges: list[str], horizon: 
         type_id = f"latcosim_traffic_{k}"
         sim.add_traffic_type(type_id, flow.speed_factor)
         end = flow.end or horizon
+        for _ in range(flow.initial):
+            if sim.add_background(f"traffic_{k}_{count}", list(flow.route), flow.begin,
+                                  "random", type_id, position="random_free"):
+                count += 1
         t = flow.begin + rng.exponential(3600.0 / flow.vehicles_per_hour)
         while t < end:
             if flow.route:
