@@ -1,4 +1,5 @@
-"""Command line: ``latcosim run`` and ``latcosim plot``.
+"""Command line: ``latcosim run``, ``plot``, ``analyze``, ``design``, ``check``, ``sweep``
+and ``bench``.
 
 Errors in the user's input print one line and exit with status 2; an interrupted run keeps
 what it recorded (``meta.json`` says ``"complete": false``) and exits with status 130.
@@ -88,6 +89,18 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--dry-run", action="store_true",
                        help="check every point and list them; run nothing")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    bench = commands.add_parser(
+        "bench", help="time latcosim's step against plain SUMO's (the floor)",
+        description="Each case and its floor run in fresh processes; prints a table and "
+                    "writes JSON.")
+    bench.add_argument("--quick", action="store_true",
+                       help="short runs of the 12- and 200-vehicle cases (about two minutes)")
+    bench.add_argument("--json", dest="json_file", type=Path, metavar="FILE",
+                       default=Path("benchmarks/results/bench.json"),
+                       help="where the figures go (default benchmarks/results/bench.json)")
+    bench.add_argument("--case", dest="cases", action="append", metavar="NAME",
+                       help="run only this case (repeatable)")
     return parser
 
 
@@ -280,8 +293,19 @@ def _sweep(args) -> int:
     return outcome.exit_status
 
 
+def _bench(args) -> int:
+    from latcosim.bench import cases, run_suite
+
+    known = [c.name for c in cases()]
+    unknown = [c for c in args.cases or [] if c not in known]
+    if unknown:
+        raise LatcosimError(f"unknown bench case '{unknown[0]}' (cases: {', '.join(known)})")
+    figures = run_suite(args.quick, args.json_file, args.cases)
+    return 1 if any("error" in case for case in figures["cases"]) else 0
+
+
 COMMANDS = {"run": _run, "plot": _plot, "analyze": _analyze, "design": _design, "check": _check,
-            "sweep": _sweep}
+            "sweep": _sweep, "bench": _bench}
 
 
 def main(argv: list[str] | None = None) -> int:
