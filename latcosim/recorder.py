@@ -113,7 +113,9 @@ class Recorder:
         if "index" in self.labels:
             data["index"] = np.full(len(t), self.labels["index"][k])
         for name in names:
-            data[name] = self.store.column(name, k)
+            # A column another group records but this one does not: missing values.
+            data[name] = (self.store.column(name, k) if name in self._columns
+                          else np.full(len(t), np.nan))
         # Further labels (``platoon``) come last, so the contract's column order stays.
         for label, values in self.labels.items():
             data.setdefault(label, np.full(len(t), values[k]))

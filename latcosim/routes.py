@@ -26,7 +26,10 @@ def keep_routes(sim: Simulation, platoon: Platoon) -> None:
         ahead = now[max(sim.route_index(vid), 0):]
         if not ahead:
             continue
-        later = [i for i in range(base, len(own)) if own[i] == ahead[0]]
+        # Search from a little before the last place: a pose written near an edge's end
+        # can be matched to the edge before, and a search from ``base`` alone would then
+        # find the same edge a lap later and skip a lap of the planned route.
+        later = [i for i in range(max(base - 2, 0), len(own)) if own[i] == ahead[0]]
         if not later:
             continue
         position = later[0]
