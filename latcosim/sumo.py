@@ -221,9 +221,10 @@ class Simulation:
         return x, y, v.getAngle(vehicle_id), v.getLength(vehicle_id), v.getWidth(vehicle_id)
 
     def add_background(self, vehicle_id: str, edges: list[str], depart: float, lane: str,
-                       type_id: str) -> bool:
-        """Schedule a background vehicle; with two edges ``[from, to]`` a route is searched.
-        Returns false if SUMO finds no route."""
+                       type_id: str, position: str = "base") -> bool:
+        """Schedule a background vehicle; with two edges ``[from, to]`` a route is searched;
+        ``position`` is SUMO's departPos (e.g. ``"random_free"``). Returns false if SUMO
+        finds no route."""
         if len(edges) == 2 and edges[0] != edges[1]:
             found = self._simulation.findRoute(edges[0], edges[1], vType=type_id)
             edges = list(found.edges)
@@ -231,7 +232,7 @@ class Simulation:
                 return False
         self._sumo.route.add(f"{vehicle_id}_route", edges)
         self._vehicle.add(vehicle_id, f"{vehicle_id}_route", typeID=type_id, depart=repr(depart),
-                          departLane=lane, departSpeed="max")
+                          departLane=lane, departSpeed="max", departPos=position)
         return True
 
     def add_traffic_type(self, type_id: str, speed_factor: float) -> None:
