@@ -115,10 +115,10 @@ def _load(case: Case):
     return configuration.load(case.data, ROOT)
 
 
-def run_case(case: Case, steps: int) -> dict:
-    """Time latcosim and the floor for ``steps`` steps of ``case`` in this process."""
-    from latcosim import cosim, vehicle
-    from latcosim.assembly import assemble
+def _start(case: Case):
+    """SUMO started for ``case`` with its background traffic and platoons on the road:
+    ``(config, sim, groups)``."""
+    from latcosim import cosim
     from latcosim.fleet import group_configs
     from latcosim.formation import start_simulation
 
@@ -127,15 +127,20 @@ def run_case(case: Case, steps: int) -> dict:
     paths = [cosim.build_path(g) for g in configs]
     plans = [cosim.plan(p, g.platoon, g.vehicle.length, g.simulation.laps)
              for g, p in zip(configs, paths)]
+    sim = start_simulation(config, configs)
+    if config.traffic:
+        cosim.add_traffic(sim, config, [], 3600.0)
+    sim.run_until(config.platoon.depart)
+    return config, sim, cosim.insert_groups(sim, configs, paths, plans)
 
-    def setup():
-        sim = start_simulation(config, configs)
-        if config.traffic:
-            cosim.add_traffic(sim, config, [], 3600.0)
-        sim.run_until(config.platoon.depart)
-        return sim, cosim.insert_groups(sim, configs, paths, plans)
 
-    sim, groups = setup()
+def run_case(case: Case, steps: int) -> dict:
+    """Time latcosim for ``steps`` steps of ``case`` in this process; saves the poses it
+    wrote for the floor."""
+    from latcosim import cosim, vehicle
+    from latcosim.assembly import assemble
+
+    config, sim, groups = _start(case)
     try:
         present = len(sim.present())
         start = time.perf_counter()
@@ -180,20 +185,7 @@ def run_case(case: Case, steps: int) -> dict:
 
 def run_floor(case: Case, file: Path) -> dict:
     """Time the floor in this (fresh) process with the poses latcosim wrote."""
-    from latcosim import cosim
-    from latcosim.fleet import group_configs
-    from latcosim.formation import start_simulation
-
-    config = _load(case)
-    configs = group_configs(config)
-    paths = [cosim.build_path(g) for g in configs]
-    plans = [cosim.plan(p, g.platoon, g.vehicle.length, g.simulation.laps)
-             for g, p in zip(configs, paths)]
-    sim = start_simulation(config, configs)
-    if config.traffic:
-        cosim.add_traffic(sim, config, [], 3600.0)
-    sim.run_until(config.platoon.depart)
-    groups = cosim.insert_groups(sim, configs, paths, plans)
+    _, sim, groups = _start(case)
     poses = np.load(file)
     seconds = time_floor(sim, groups, poses["x"], poses["y"], poses["angle"])
     return {"floor_us_per_step": round(seconds / len(poses["x"]) * 1e6, 1)}
