@@ -29,7 +29,7 @@ def _read_csv(results_dir: Path, name: str) -> pd.DataFrame:
     file = results_dir / name
     if not file.is_file():
         raise FileNotFoundError(f"results folder {results_dir} lacks {name} (expected {file})")
-    return pd.read_csv(file)
+    return pd.read_csv(file, low_memory=False)
 
 
 def _read_meta(results_dir: Path) -> dict[str, Any]:
@@ -251,7 +251,8 @@ def plot_results(results_dir: Path, out_dir: Path | None = None) -> list[Path]:
     Returns
     -------
     list of pathlib.Path
-        ``paths.png``, ``lateral_error.png``, ``heading_error.png``, ``l2_norms.png``.
+        ``paths.png``, ``lateral_error.png``, ``heading_error.png``, ``l2_norms.png``; for
+        a run with several platoons, these four in ``platoon_<k>/`` for each platoon.
 
     Raises
     ------
@@ -268,6 +269,31 @@ def plot_results(results_dir: Path, out_dir: Path | None = None) -> list[Path]:
     meta = _read_meta(results_dir)
     out_dir = Path(out_dir) if out_dir is not None else results_dir / "figures"
     out_dir.mkdir(parents=True, exist_ok=True)
+    if "platoon" in summary and summary["platoon"].nunique() > 1:
+        return _plot_platoons(path, trajectory, errors, summary, meta, out_dir)
+    return _plot_tables(path, trajectory, errors, summary, meta, out_dir)
+
+
+def _plot_platoons(path, trajectory, errors, summary, meta, out_dir: Path) -> list[Path]:
+    """One set of figures per platoon of a run with several, in ``platoon_<k>/``."""
+    written = []
+    info = {p["platoon"]: p for p in meta.get("platoons", [])}
+    for number in sorted(summary["platoon"].unique()):
+        own = info.get(int(number), {})
+        part_meta = dict(meta, string_stable=own.get("string_stable"))
+        if own.get("strategy"):
+            part_meta["config"] = {**meta.get("config", {}), "controller": {
+                **meta.get("config", {}).get("controller", {}), "strategy": own["strategy"]}}
+        own_path = path[path["group"] == own.get("group", 1)] if "group" in path else path
+        folder = out_dir / f"platoon_{int(number)}"
+        folder.mkdir(parents=True, exist_ok=True)
+        written += _plot_tables(own_path, trajectory[trajectory["platoon"] == number],
+                                errors[errors["platoon"] == number],
+                                summary[summary["platoon"] == number], part_meta, folder)
+    return written
+
+
+def _plot_tables(path, trajectory, errors, summary, meta, out_dir: Path) -> list[Path]:
     return [
         plot_paths(path, trajectory, errors, meta, out_dir / "paths.png"),
         plot_error(errors, "e_lat", "lateral error e_lat [m]", meta,

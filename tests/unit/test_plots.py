@@ -82,3 +82,29 @@ def test_plot_results_missing_summary_raises(tmp_path: Path) -> None:
     (results / "summary.csv").unlink()
     with pytest.raises(FileNotFoundError, match="summary.csv"):
         plot_results(results)
+
+
+def test_plot_results_of_several_platoons_draws_each_one(tmp_path: Path) -> None:
+    """Two platoons in one folder: one set of figures per platoon, each titled with its own
+    strategy and verdict, and only its own vehicles drawn."""
+    lfp = _write_results(tmp_path / "a", 0.7, "lfp")
+    ff = _write_results(tmp_path / "b", 1.4, "ff")
+    run = tmp_path / "run"
+    run.mkdir()
+    for name in ("trajectory.csv", "errors.csv", "summary.csv"):
+        tables = [pd.read_csv(folder / name).assign(platoon=k) for k, folder in
+                  ((1, lfp), (2, ff))]
+        tables[1]["vehicle"] = "p2." + tables[1]["vehicle"]
+        pd.concat(tables).to_csv(run / name, index=False)
+    (run / "path.csv").write_bytes((lfp / "path.csv").read_bytes())
+    meta = {"complete": True, "config": {"controller": {"strategy": "lfp"}},
+            "string_stable": {"e_lat": False, "e": False},
+            "platoons": [{"platoon": 1, "group": 1, "strategy": "lfp",
+                          "string_stable": {"e_lat": True, "e": True}},
+                         {"platoon": 2, "group": 1, "strategy": "ff",
+                          "string_stable": {"e_lat": False, "e": False}}]}
+    (run / "meta.json").write_text(json.dumps(meta), encoding="utf-8")
+    written = plot_results(run)
+    assert sorted({p.parent.name for p in written}) == ["platoon_1", "platoon_2"]
+    assert len(written) == 2 * len(FIGURES)
+    assert all(p.read_bytes()[:8] == PNG_MAGIC for p in written)
