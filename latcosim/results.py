@@ -19,9 +19,9 @@ Files written by :meth:`Results.export` (a contract: names and units stay):
 
 Every long table ends with a ``platoon`` column: the platoons of a run are numbered from 1,
 and ``index`` is a vehicle's place in its platoon (1 = its leader). Rows run vehicle after vehicle, each in time (or arc-length)
-order. The long tables are written with pyarrow's CSV writer one vehicle at a time, so an
-export needs memory for one vehicle's rows (booleans as ``true``/``false``, missing values
-empty).
+order. The long tables are written by :func:`write_csv` (pyarrow) one vehicle at a time,
+so an export needs memory for one vehicle's rows (booleans as ``true``/``false``, missing
+values empty).
 """
 
 from __future__ import annotations
@@ -59,28 +59,49 @@ class LazyTable:
         return self._frame
 
 
+SLICE_ROWS = 32768
+"""Rows encoded at a time by one thread of :func:`write_csv`."""
+
+
 def write_csv(parts, file: Path) -> int:
-    """Write DataFrames with equal columns to one CSV file (pyarrow, unquoted); returns the
-    number of rows."""
+    """Write DataFrames with equal columns to one CSV file; returns the number of rows.
+
+    pyarrow encodes slices of :data:`SLICE_ROWS` rows on a few threads (it releases the GIL)
+    and the slices are written in order, so memory stays at a few slices; values unquoted,
+    booleans ``true``/``false``, missing values empty.
+    """
+    import os
+    from collections import deque
+    from concurrent.futures import ThreadPoolExecutor
+
     import pyarrow as pa
     from pyarrow import csv
 
-    rows, writer, schema = 0, None, None
     options = csv.WriteOptions(quoting_style="none", include_header=False)
-    with open(file, "wb") as out:
-        try:
-            for part in parts:
-                table = pa.Table.from_pandas(part, preserve_index=False)
-                if writer is None:
-                    schema = table.schema
-                    out.write((",".join(schema.names) + "\n").encode())
-                    writer = csv.CSVWriter(out, schema, write_options=options)
-                writer.write_table(table.cast(schema) if table.schema != schema else table)
-                rows += len(part)
-        finally:
-            if writer is not None:
-                writer.close()
-    if writer is None:
+
+    def encode(table):
+        sink = pa.BufferOutputStream()
+        csv.write_csv(table, sink, options)
+        return sink.getvalue()
+
+    rows, schema, threads = 0, None, max(min(os.cpu_count() or 1, 4), 1)
+    with open(file, "wb") as out, ThreadPoolExecutor(threads) as pool:
+        pending: deque = deque()
+        for part in parts:
+            table = pa.Table.from_pandas(part, preserve_index=False)
+            if schema is None:
+                schema = table.schema
+                out.write((",".join(schema.names) + "\n").encode())
+            elif table.schema != schema:
+                table = table.cast(schema)
+            for start in range(0, len(table), SLICE_ROWS):
+                pending.append(pool.submit(encode, table.slice(start, SLICE_ROWS)))
+                while len(pending) > 2 * threads:
+                    out.write(pending.popleft().result())
+            rows += len(part)
+        while pending:
+            out.write(pending.popleft().result())
+    if schema is None:
         pd.DataFrame().to_csv(file, index=False)
     return rows
 
