@@ -50,7 +50,7 @@ def test_platoons_with_their_own_strategies(tmp_path):
     assert (np.diff(lfp) < 0).all() and (np.diff(ff) > 0).all()
     # Exports: one table over both platoons, platoon column last, both groups' columns.
     out = results.export(tmp_path / "run")
-    trajectory = pd.read_csv(out / "trajectory.csv")
+    trajectory = pd.read_csv(out / "trajectory.csv", low_memory=False)
     assert trajectory.columns[-1] == "platoon"
     assert {"u_l", "e_lat_ref"} <= set(trajectory.columns)
     assert set(trajectory["vehicle"]) == {f"p{k}.v{i}" for k in (1, 2) for i in (1, 2, 3)}
