@@ -170,22 +170,48 @@ def project_on_windows(px: np.ndarray, py: np.ndarray, wx: np.ndarray, wy: np.nd
     Projection
         ``index`` in ``0 .. w-2`` is the closest segment ``[index, index + 1]`` of each window.
     """
-    sx = np.diff(wx, axis=1)
-    sy = np.diff(wy, axis=1)
+    sx = wx[:, 1:] - wx[:, :-1]
+    sy = wy[:, 1:] - wy[:, :-1]
     seg2 = sx * sx + sy * sy
     seg2 = np.where(seg2 > 0.0, seg2, 1.0)
-    rx = px[:, None] - wx[:, :-1]
-    ry = py[:, None] - wy[:, :-1]
-    t = np.clip((rx * sx + ry * sy) / seg2, 0.0, 1.0)
+    return project_on_segments(px, py, wx[:, :-1], wy[:, :-1], sx, sy, seg2)
+
+
+def project_on_segments(px: np.ndarray, py: np.ndarray, x0: np.ndarray, y0: np.ndarray,
+                        sx: np.ndarray, sy: np.ndarray, seg2: np.ndarray) -> Projection:
+    """Project points on windows of segments given by their start and direction.
+
+    Parameters
+    ----------
+    px, py : ndarray, shape (n,)
+        Query points [m].
+    x0, y0 : ndarray, shape (n, w)
+        Start of each of the ``w`` segments searched for each point [m].
+    sx, sy : ndarray, shape (n, w)
+        Segment vectors, end minus start [m].
+    seg2 : ndarray, shape (n, w)
+        Squared segment lengths [m^2], 1 for a segment of zero length.
+
+    Returns
+    -------
+    Projection
+        ``index`` in ``0 .. w-1`` is the closest segment of each window.
+    """
+    rx = px[:, None] - x0
+    ry = py[:, None] - y0
+    t = (rx * sx + ry * sy) / seg2
+    np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)
     dx = rx - t * sx
     dy = ry - t * sy
     d2 = dx * dx + dy * dy
-    k = np.argmin(d2, axis=1)
-    rows = np.arange(len(px))
-    cross = sx[rows, k] * ry[rows, k] - sy[rows, k] * rx[rows, k]
-    distance = np.sqrt(d2[rows, k])
+    k = d2.argmin(axis=1)
+    # The closest segment of each window, as flat indices into the (n, w) arrays.
+    closest = k + np.arange(0, d2.size, d2.shape[1])
+    rx, ry = rx.take(closest), ry.take(closest)
+    cross = sx.take(closest) * ry - sy.take(closest) * rx
+    distance = np.sqrt(d2.take(closest))
     offset = np.where(cross >= 0.0, distance, -distance)
-    return Projection(index=k, fraction=t[rows, k], offset=offset, distance=distance)
+    return Projection(index=k, fraction=t.take(closest), offset=offset, distance=distance)
 
 
 def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:

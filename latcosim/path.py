@@ -17,7 +17,7 @@ from latcosim.geometry import (
     Curve,
     crosses_itself,
     polyline_length,
-    project_on_windows,
+    project_on_segments,
     smooth_curve,
 )
 
@@ -100,7 +100,37 @@ class DesiredPath:
         else:
             self.turn = 0.0
         self._back = int(np.ceil(window / self.spacing))
-        self._offsets = np.arange(2 * self._back + 2)
+        self._offsets = np.arange(2 * self._back + 1)
+        self._segments, self._samples_table = self._tables()
+        # Every search window as a view: [:, k] is the window that starts at sample k.
+        self._windows = np.lib.stride_tricks.sliding_window_view(
+            self._segments, len(self._offsets), axis=1)
+
+    def _tables(self):
+        """Lookup tables of the samples, so that a projection or an interpolation gathers
+        once (columns are samples, rows are quantities).
+
+        ``segments[:, k]``: ``(x, y, sx, sy, seg2)`` of the segment from sample ``k`` to the
+        next one (on a circuit ``k`` counts on past the lap's end by one search window,
+        wrapping around; after the end of an open path the segments have zero length and
+        ``seg2 = 1``). ``samples[:, k]``: ``(x, y, heading, curvature)`` at sample ``k`` and at
+        the next one, and the next one's lap increment (0, or 1 from a circuit's last sample).
+        """
+        c = self.curve
+        n = len(c.l)
+        reach = np.arange(n + len(self._offsets) + 1)
+        if self.closed:
+            k, k_next = reach % n, (reach + 1) % n
+        else:
+            k, k_next = np.minimum(reach, n - 1), np.minimum(reach + 1, n - 1)
+        sx, sy = c.x[k_next] - c.x[k], c.y[k_next] - c.y[k]
+        seg2 = sx * sx + sy * sy
+        segments = np.array((c.x[k], c.y[k], sx, sy, np.where(seg2 > 0.0, seg2, 1.0)))
+        k, k_next = k[:n], k_next[:n]
+        lap = (reach[:n] + 1) // n if self.closed else np.zeros(n)
+        samples = np.array((c.x, c.y, c.heading, c.curvature, c.x[k_next], c.y[k_next],
+                            c.heading[k_next], c.curvature[k_next], lap), dtype=float)
+        return segments, samples
 
     @classmethod
     def from_polyline(cls, x, y, closed: bool, spacing: float = 0.2,
@@ -112,40 +142,36 @@ class DesiredPath:
         return cls(curve, closed, **kwargs)
 
     # -- sample lookup ---------------------------------------------------------------------
-    def _samples(self, index: np.ndarray):
-        """Sample arrays at integer indices, wrapped over laps (closed) or clipped (open)."""
+    def _interpolate(self, l: np.ndarray) -> np.ndarray:
+        """Rows ``(x, y, heading, curvature)`` at arc lengths ``l`` (n,) [m], linearly
+        interpolated between samples: array (4, n)."""
+        u = l / self.spacing
+        i = np.floor(u).astype(int)
         n = len(self.curve.l)
         if self.closed:
-            lap, k = np.divmod(index, n)
-            return k, lap
-        return np.clip(index, 0, n - 1), np.zeros_like(index)
+            lap, k = i // n, i % n
+        else:
+            i = np.minimum(np.maximum(i, 0), n - 2)
+            k = i
+        f = u - i
+        g = self._samples_table.take(k, axis=1)
+        if self.closed:
+            # Headings continue over laps: lap * turn on the sample and on the next one (one
+            # lap more for the next one of a lap's last sample).
+            g[2:7:4] += lap * self.turn
+            if k.max() == n - 1:
+                g[6] = self._samples_table[6].take(k) + (lap + g[8]) * self.turn
+        a0 = g[:4]
+        return a0 + f * (g[4:8] - a0)
 
     def at(self, l) -> PathPoint:
         """Interpolated path quantities at arc lengths ``l`` [m]."""
         l = np.asarray(l, dtype=float)
         if not self.closed:
             l = np.clip(l, 0.0, self.length)
-        u = l / self.spacing
-        i = np.floor(u).astype(int)
-        if not self.closed:
-            i = np.clip(i, 0, len(self.curve.l) - 2)
-        f = u - i
-        k0, lap0 = self._samples(i)
-        k1, lap1 = self._samples(i + 1)
-        c = self.curve
-
-        def lerp(a0, a1):
-            return a0 + f * (a1 - a0)
-
-        h0 = c.heading[k0] + lap0 * self.turn
-        h1 = c.heading[k1] + lap1 * self.turn
-        return PathPoint(
-            l=l,
-            x=lerp(c.x[k0], c.x[k1]),
-            y=lerp(c.y[k0], c.y[k1]),
-            heading=lerp(h0, h1),
-            curvature=lerp(c.curvature[k0], c.curvature[k1]),
-        )
+        point = self._interpolate(l.reshape(-1))
+        x, y, heading, curvature = point[:, 0] if l.ndim == 0 else point.reshape((4,) + l.shape)
+        return PathPoint(l=l, x=x, y=y, heading=heading, curvature=curvature)
 
     def locate(self, px, py) -> np.ndarray:
         """Global closest-point arc length (first lap) of points [m]; for initialisation only."""
@@ -168,14 +194,17 @@ class DesiredPath:
             Expected arc lengths (e.g. the previous step's) [m].
         """
         start = np.floor(np.asarray(l_hint) / self.spacing).astype(int) - self._back
-        if not self.closed:
-            start = np.clip(start, 0, max(len(self.curve.l) - len(self._offsets), 0))
-        index = start[:, None] + self._offsets[None, :]
-        k, _ = self._samples(index)
-        proj = project_on_windows(px, py, self.curve.x[k], self.curve.y[k])
+        n = len(self.curve.l)
+        if self.closed:
+            first = start % n
+        else:
+            start = np.minimum(np.maximum(start, 0), max(n - len(self._offsets) - 1, 0))
+            first = start
+        x0, y0, sx, sy, seg2 = self._windows[:, first]
+        proj = project_on_segments(px, py, x0, y0, sx, sy, seg2)
         l = (start + proj.index + proj.fraction) * self.spacing
-        point = self.at(l)
-        return Tracking(l=l, e_lat=proj.offset, heading=point.heading, curvature=point.curvature)
+        point = self._interpolate(l if self.closed else np.clip(l, 0.0, self.length))
+        return Tracking(l=l, e_lat=proj.offset, heading=point[2], curvature=point[3])
 
     def to_frame(self) -> pd.DataFrame:
         """The path as a table: ``l`` [m], ``x`` [m], ``y`` [m], ``heading`` [rad], ``curvature`` [1/m]."""
