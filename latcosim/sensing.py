@@ -63,6 +63,7 @@ class RecordedPaths:
         self.pointer = np.zeros(followers, dtype=np.int64)
         self._back = 20
         self._width = 120
+        self._ends = np.array([-self.span, self.span])
 
     def seed_straight(self, x, y, psi, length: float, follower_distance: np.ndarray) -> None:
         """Fill each path with the straight line of ``length`` [m] ending at the predecessor's
@@ -83,10 +84,14 @@ class RecordedPaths:
         h = self.history
         dx, dy = x - h.last("x"), y - h.last("y")
         moved = np.hypot(dx, dy)
-        mask = (moved >= self.min_spacing) | (h.count == 0)
+        mask = moved >= self.min_spacing
+        s = h.last("s") + moved
+        if not h.filled:
+            empty = h.count == 0
+            mask |= empty
+            s = np.where(empty, 0.0, s)
         if visible is not None:
             mask &= visible
-        s = np.where(h.count == 0, 0.0, h.last("s") + moved)
         h.append(mask, {"x": x, "y": y, "psi": psi, "s": s})
 
     def relink(self, remove: int, relocate: int | None) -> None:
@@ -103,36 +108,32 @@ class RecordedPaths:
         """Project the followers' C.G. positions ``(px, py)`` on their recorded paths."""
         h = self.history
         for row in getattr(self, "_relocate", ()):
-            n = int(min(h.count[row], h.capacity))
-            samples = np.arange(h.count[row] - n, h.count[row])
-            d2 = ((h.values[row, samples % h.capacity, 0] - px[row]) ** 2
-                  + (h.values[row, samples % h.capacity, 1] - py[row]) ** 2)
+            samples, stored = h.stored(row)
+            d2 = (stored[:, 0] - px[row]) ** 2 + (stored[:, 1] - py[row]) ** 2
             self.pointer[row] = samples[int(np.argmin(d2))]
         self._relocate = set()
         samples = h.window(self.pointer - self._back, self._width)
-        proj = project_on_windows(px, py, h.take("x", samples), h.take("y", samples))
-        rows = np.arange(h.rows)
-        k0 = samples[rows, proj.index]
-        k1 = samples[rows, np.minimum(proj.index + 1, self._width - 1)]
-        f = proj.fraction[:, None]
-        pair = np.stack((k0, k1), axis=1)
-        s0, s1 = h.take("s", pair).T
-        p0, p1 = h.take("psi", pair).T
+        window = h.take_all(samples)  # (rows, width, (x, y, psi, s))
+        proj = project_on_windows(px, py, window[:, :, 0], window[:, :, 1])
+        rows = h.row_numbers
+        i1 = np.minimum(proj.index + 1, self._width - 1)
+        k0, k1 = samples[rows, proj.index], samples[rows, i1]
+        # psi and s at the closest point.
+        first = window[rows, proj.index, 2:]
+        psi_ref, s_ref = (first + proj.fraction[:, None] * (window[rows, i1, 2:] - first)).T
         self.pointer = k0
-        lo = h.window(k0 - self.span, 1)[:, 0]
-        hi = h.window(k0 + self.span, 1)[:, 0]
-        ends = np.stack((lo, hi), axis=1)
-        s_ends, psi_ends = h.take("s", ends), h.take("psi", ends)
-        ds = s_ends[:, 1] - s_ends[:, 0]
-        curvature = np.where(ds > 0, (psi_ends[:, 1] - psi_ends[:, 0]) / np.where(ds > 0, ds, 1), 0)
-        psi_ref = p0 + f[:, 0] * (p1 - p0)
-        s_ref = s0 + f[:, 0] * (s1 - s0)
+        # d theta_ref / ds by a central difference over span samples each way.
+        ends = h.take_all(h.clip(k0[:, None] + self._ends))
+        ds = ends[:, 1, 3] - ends[:, 0, 3]
+        ahead = ds > 0
+        curvature = np.where(ahead, (ends[:, 1, 2] - ends[:, 0, 2]) / np.where(ahead, ds, 1), 0)
         e_lat = proj.offset
         # Past the newest sample (the predecessor unseen for a while), the recorded path goes
         # on straight along the last recorded yaw.
         newest = h.count - 1
-        past = (k1 == newest) & ((k0 == k1) | (proj.fraction >= 1.0 - 1e-12))
+        past = k1 == newest
         if past.any():
+            past &= (k0 == k1) | (proj.fraction >= 1.0 - 1e-12)
             last = h.take_all(newest[:, None])[:, 0]
             x, y, yaw, s_last = last[:, 0], last[:, 1], last[:, 2], last[:, 3]
             dx, dy = px - x, py - y
