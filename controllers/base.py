@@ -130,9 +130,15 @@ class Chain:
 
 
 def feedback(gains: ControllerGains, e_lat, e_heading, e_lat_rate, e_heading_rate):
-    """``-K_P e - K_D e_dot`` [rad] for errors against whatever path is tracked."""
+    """``-K_P e - K_D e_dot`` [rad] for errors against whatever path is tracked (a zero
+    derivative gain skips its term)."""
     kp, kd = gains.k_p, gains.k_d
-    return -(kp[0] * e_lat + kp[1] * e_heading + kd[0] * e_lat_rate + kd[1] * e_heading_rate)
+    total = kp[0] * e_lat + kp[1] * e_heading
+    if kd[0]:
+        total = total + kd[0] * e_lat_rate
+    if kd[1]:
+        total = total + kd[1] * e_heading_rate
+    return -total
 
 
 def feedforward(gains: ControllerGains, p: BicycleParameters, vx):

@@ -50,14 +50,16 @@ class FeedbackFeedforward:
         """Leaders on the desired path, followers on their recorded reference paths."""
         g, n, chain = self.gains, len(obs.vx), self.chain
         k_ff = feedforward(g, self.parameters, obs.vx)
-        lead = chain.leaders
+        # One platoon: slices (views) instead of index arrays.
+        lead = slice(0, 1) if chain.single else chain.leaders
         steer = np.empty(n)
         steer[lead] = feedback(g, obs.e_lat[lead], obs.e_heading[lead], obs.e_lat_rate[lead],
                                obs.e_heading_rate[lead]) + k_ff[lead] * obs.curvature[lead]
         nan = np.full(n, np.nan)
         columns = {"e_lat_ref": nan, "e_heading_ref": nan.copy(), "curvature_ref": nan.copy()}
         if chain.rows:
-            f, p = chain.followers, chain.predecessors
+            f, p = ((slice(1, None), slice(None, -1)) if chain.single else
+                    (chain.followers, chain.predecessors))
             x, y, psi = obs.x[p], obs.y[p], obs.psi[p]
             if not self._seeded:
                 gap = np.hypot(x - obs.x[f], y - obs.y[f])

@@ -16,7 +16,6 @@ import numpy as np
 from controllers.base import Chain, Command, Observation, feedback, feedforward
 from controllers.gains import ControllerGains
 from latcosim.channel import Channel, Information
-from latcosim.tracking import ErrorRates
 from latcosim.v2v import MessageBuffers
 from latcosim.vehicle import BicycleParameters
 
@@ -53,9 +52,6 @@ class LearnFromPredecessor:
     def steer(self, obs: Observation) -> Command:
         """Feedback on the desired-path errors plus the learned term."""
         g, n = self.gains, len(obs.vx)
-        rates = ErrorRates(obs.e_lat_rate, obs.e_heading_rate, obs.l_rate)
-        y = (obs.e_lat, obs.e_heading)[: self.width]
-        dy = rates.per_arc_length()[: self.width]
         u_l = feedforward(g, self.parameters, obs.vx) * obs.curvature
         valid = np.ones(n, dtype=bool)
         if self.chain.rows:
@@ -66,15 +62,20 @@ class LearnFromPredecessor:
             if self.channel is not None:
                 self.channel.deliver(obs.t, self.messages)
             msg, ok = self.messages.receive(obs.l[follower])
-            learned = msg["u_l"].copy()
+            learned = msg["u_l"]
             for j in range(self.width):
-                learned += g.k_lp[j] * msg[f"y{j}"] + g.k_ld[j] * msg[f"dy{j}"]
-            u_l[follower] = np.where(ok, learned, u_l[follower])
+                learned = learned + (g.k_lp[j] * msg[f"y{j}"] + g.k_ld[j] * msg[f"dy{j}"])
+            u_l[follower] = learned if ok.all() else np.where(ok, learned, u_l[follower])
             valid[follower] = ok
+            # The senders' y and y' = dy/dl (zero where the path point stands still).
+            l_rate = obs.l_rate[sender]
+            l_rate = np.where(np.abs(l_rate) > 1e-6, l_rate, np.inf)
             outgoing = {"u_l": u_l[sender]}
+            ys = (obs.e_lat, obs.e_heading)
+            rates = (obs.e_lat_rate, obs.e_heading_rate)
             for j in range(self.width):
-                outgoing[f"y{j}"] = y[j][sender]
-                outgoing[f"dy{j}"] = dy[j][sender]
+                outgoing[f"y{j}"] = ys[j][sender]
+                outgoing[f"dy{j}"] = rates[j][sender] / l_rate
             if self.channel is None:
                 self.messages.send(obs.l[sender], outgoing)
             else:
