@@ -270,7 +270,7 @@ class Simulation:
         """Speeds [m/s]; raises :class:`LatcosimError` naming a vehicle SUMO no longer has."""
         get = self._vehicle.getSpeed
         try:
-            return np.array([get(i) for i in ids])
+            return np.fromiter(map(get, ids), dtype=float, count=len(ids))
         except Exception:  # noqa: BLE001 - libsumo.TraCIException or traci's
             lost = [i for i in ids if i not in self.present()] or ["?"]
             raise VehicleLost(
@@ -304,5 +304,8 @@ class Simulation:
         ``on_route`` restricts the lane matching to the vehicle's route (:data:`ON_ROUTE`)."""
         move = self._vehicle.moveToXY
         mode = KEEP_POSE | (ON_ROUTE if on_route else 0)
-        for i, vid in enumerate(ids):
-            move(vid, "", -1, float(x_front[i]), float(y_front[i]), float(angle_deg[i]), mode)
+        poses = zip(ids, np.asarray(x_front, dtype=float).tolist(),
+                    np.asarray(y_front, dtype=float).tolist(),
+                    np.asarray(angle_deg, dtype=float).tolist())
+        for vid, x, y, angle in poses:
+            move(vid, "", -1, x, y, angle, mode)
