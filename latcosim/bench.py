@@ -8,7 +8,7 @@ twice over the same number of steps:
 2. the *floor*: plain libsumo stepping the same scenario (same platoon vehicles, same
    background traffic) with the same per-vehicle reads (speeds, lanes every 10 steps), the
    same pose writes (``moveToXY`` of the poses latcosim wrote in run 1, matched to the
-   route) and the same route-horizon updates, and nothing else.
+   route where latcosim did so) and the same route-horizon updates, and nothing else.
 
 The ratio ``latcosim / floor`` is what latcosim adds to SUMO; the real-time factor is
 simulated over wall-clock time; peak memory is the process's peak resident set during run 1.
@@ -174,11 +174,16 @@ def run_case(case: Case, steps: int) -> dict:
     for g in groups:
         x, y, psi = (g.recorder.column(c) for c in ("x", "y", "heading"))
         x, y, psi = (np.roll(a, -1, axis=0)[: done - 1] for a in (x, y, psi))
+        # Route matching as the loop chose it: near junctions, from each step's arc length.
+        l = g.recorder.column("l")[: done - 1]
+        g.platoon.l = l.reshape(-1)
+        route = np.asarray(g.on_route()).reshape(l.shape) if np.ndim(g.on_route()) else \
+            np.ones(l.shape, bool)
         poses.append((x + p.cg_to_front_bumper * np.cos(psi),
-                      y + p.cg_to_front_bumper * np.sin(psi), vehicle.sumo_angle(psi)))
-    xf, yf, angle = (np.concatenate(c, axis=1) for c in zip(*poses))
+                      y + p.cg_to_front_bumper * np.sin(psi), vehicle.sumo_angle(psi), route))
+    xf, yf, angle, route = (np.concatenate(c, axis=1) for c in zip(*poses))
     file = Path(config.output.directory) / f"{case.name}_poses.npz"
-    np.savez(file, x=xf, y=yf, angle=angle)
+    np.savez(file, x=xf, y=yf, angle=angle, route=route)
     row["poses"] = str(file)
     return row
 
@@ -187,11 +192,11 @@ def run_floor(case: Case, file: Path) -> dict:
     """Time the floor in this (fresh) process with the poses latcosim wrote."""
     _, sim, groups = _start(case)
     poses = np.load(file)
-    seconds = time_floor(sim, groups, poses["x"], poses["y"], poses["angle"])
+    seconds = time_floor(sim, groups, poses["x"], poses["y"], poses["angle"], poses["route"])
     return {"floor_us_per_step": round(seconds / len(poses["x"]) * 1e6, 1)}
 
 
-def time_floor(sim, fresh, xf, yf, angle) -> float:
+def time_floor(sim, fresh, xf, yf, angle, route) -> float:
     """Seconds plain SUMO takes for the same steps with the same reads and writes."""
     from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
 
@@ -201,7 +206,7 @@ def time_floor(sim, fresh, xf, yf, angle) -> float:
         for k in range(len(xf)):
             sim.execute_move()
             sim.speeds(ids)
-            sim.move(ids, xf[k], yf[k], angle[k], on_route=True)
+            sim.move(ids, xf[k], yf[k], angle[k], on_route=route[k])
             sim.step()
             if (k + 1) % ROUTE_CHECK_STEPS == 0:
                 sim.lanes(ids)

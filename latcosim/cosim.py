@@ -10,10 +10,12 @@ One step, in this order (it keeps SUMO's longitudinal motion SUMO's):
    follows the paper's continuous-time control law to O(dt^2) instead of lagging dt/2;
 5. the poses go back to SUMO (front bumper, exact lateral offset), and SUMO ends the step.
 
-Poses are matched to lanes of the vehicle's own route (at a real junction a pose lies on
-internal lanes of other connections too); each vehicle carries a short moving horizon of its
-planned route in SUMO, so that matching stays cheap and never jumps to another pass of a
-lap.
+Near a junction (within 5 m of the desired path's crossing of an internal lane) a pose is
+matched to lanes of the vehicle's own route, since there it lies on internal lanes of other
+connections too; elsewhere it is matched to the nearest lane, whose cost does not grow with
+the distance driven (route matching scans the whole route SUMO keeps, passed edges
+included). Each vehicle carries a short moving horizon of its planned route in SUMO, so the
+matching stays cheap and never jumps to another pass of a lap.
 
 The vehicles move on the drawn road at SUMO's speed. SUMO counts lane positions in units of
 a lane's ``length``, which can differ from its drawn shape (all lanes of an edge share one
@@ -95,6 +97,7 @@ def run(config: Config, progress: bool = True) -> Results:
             platoon, plan_ = adopted_state(sim, config, path, ids)
             numbers, index = labels(config, 1, len(ids))
             groups = [Group(config, path, plan_, platoon, numbers, index)]
+            groups[0].map_junctions(sim)
         try:
             steps = loop(sim, groups, progress)
             complete = True
@@ -132,6 +135,7 @@ def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPat
         ids = vehicle_ids(numbers, index, single)
         platoon = add_platoon(sim, g, path, plan_, ids, type_id(k))
         groups.append(Group(g, path, plan_, platoon, numbers, index, number=k))
+        groups[-1].map_junctions(sim)
         first += g.platoon.count
     sim.step()
     check_inserted(sim, [v for group in groups for v in group.ids])
@@ -169,10 +173,13 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
                 vx = sim.speeds(ids)
             if len(active) == 1:
                 xf, yf, angle = active[0].lateral(sim, vx, t)
+                on_route = active[0].on_route()
             else:
                 poses = [g.lateral(sim, vx[a:b], t) for g, (a, b) in zip(active, bounds)]
                 xf, yf, angle = (np.concatenate(c) for c in zip(*poses))
-            sim.move(ids, xf, yf, angle, on_route=True)
+                on_route = np.concatenate([np.broadcast_to(g.on_route(), (len(g.ids),))
+                                           for g in active])
+            sim.move(ids, xf, yf, angle, on_route=on_route)
             sim.step()
             t = sim.time()
             steps += 1

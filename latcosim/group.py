@@ -25,6 +25,27 @@ from latcosim.tracking import error_rates
 
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
 
+JUNCTION_STEP = 1.0
+"""Arc-length step [m] of the junction map of a desired path."""
+
+JUNCTION_MARGIN = 5.0
+"""Distance [m] before and after a junction within which poses are matched to the route."""
+
+
+def junction_map(sim: Simulation, path: DesiredPath) -> np.ndarray:
+    """Where the desired path crosses SUMO junctions: for ``l = 0, 1, 2, ... m`` (one lap
+    of a circuit) whether the point lies on a junction's internal lane, widened by
+    :data:`JUNCTION_MARGIN` on both sides."""
+    l = np.arange(0.0, path.length, JUNCTION_STEP)
+    points = path.at(l)
+    inside = np.array([sim.road_position(x, y).edge.startswith(":")
+                       for x, y in zip(points.x.tolist(), points.y.tolist())], dtype=bool)
+    reach = int(np.ceil(JUNCTION_MARGIN / JUNCTION_STEP))
+    padded = np.concatenate((inside[-reach:], inside, inside[:reach])) if path.closed else \
+        np.concatenate((np.zeros(reach, bool), inside, np.zeros(reach, bool)))
+    window = np.convolve(padded.astype(float), np.ones(2 * reach + 1), "same") > 0.0
+    return window[reach:reach + len(inside)]
+
 
 class Group:
     """Platoons on one desired path under one control law, steered in one set of arrays.
@@ -64,6 +85,23 @@ class Group:
         self.previous: np.ndarray | None = None
         self.max_time = config.simulation.max_time or (
             (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
+
+    def map_junctions(self, sim: Simulation) -> None:
+        """Find where the group's desired path crosses junctions (see :meth:`on_route`)."""
+        self.junctions = junction_map(sim, self.path)
+
+    def on_route(self) -> np.ndarray | bool:
+        """Per vehicle: match its pose to its own route (near a junction, where a pose lies
+        on internal lanes of other connections too); elsewhere the pose is matched to the
+        nearest lane, which costs SUMO the same however long the vehicle has driven."""
+        junctions = getattr(self, "junctions", None)
+        if junctions is None:
+            return True
+        front = self.platoon.l + self.config.vehicle.cg_to_front_bumper
+        k = np.floor(front / JUNCTION_STEP).astype(np.int64)
+        k = np.mod(k, len(junctions)) if self.path.closed else \
+            np.minimum(np.maximum(k, 0), len(junctions) - 1)
+        return junctions[k]
 
     @property
     def ids(self) -> list[str]:

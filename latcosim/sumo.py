@@ -20,7 +20,8 @@ KEEP_POSE = 2
 ON_ROUTE = 1
 """moveToXY keepRoute bit: match the pose to lanes of the vehicle's route only. Needed at
 real junctions, where a pose inside the junction lies on internal lanes of other
-connections too; SUMO then scans the rest of the route, so its cost grows with it."""
+connections too. SUMO then scans the vehicle's route, passed edges included (setRoute keeps
+them), so its cost grows with the distance driven: latcosim sets it only near junctions."""
 
 
 class VehicleLost(LatcosimError):
@@ -299,13 +300,17 @@ class Simulation:
         return xy[:, 0], xy[:, 1], angle
 
     def move(self, ids: list[str], x_front: np.ndarray, y_front: np.ndarray,
-             angle_deg: np.ndarray, on_route: bool = False) -> None:
+             angle_deg: np.ndarray, on_route: bool | np.ndarray = False) -> None:
         """Place each vehicle's front bumper at ``(x, y)`` with SUMO ``angle`` (exact pose);
-        ``on_route`` restricts the lane matching to the vehicle's route (:data:`ON_ROUTE`)."""
+        ``on_route`` (for all, or per vehicle) restricts the lane matching to the vehicle's
+        route (:data:`ON_ROUTE`)."""
         move = self._vehicle.moveToXY
-        mode = KEEP_POSE | (ON_ROUTE if on_route else 0)
+        if np.ndim(on_route) == 0:
+            modes = [KEEP_POSE | (ON_ROUTE if on_route else 0)] * len(ids)
+        else:
+            modes = np.where(on_route, KEEP_POSE | ON_ROUTE, KEEP_POSE).tolist()
         poses = zip(ids, np.asarray(x_front, dtype=float).tolist(),
                     np.asarray(y_front, dtype=float).tolist(),
-                    np.asarray(angle_deg, dtype=float).tolist())
-        for vid, x, y, angle in poses:
+                    np.asarray(angle_deg, dtype=float).tolist(), modes)
+        for vid, x, y, angle, mode in poses:
             move(vid, "", -1, x, y, angle, mode)
