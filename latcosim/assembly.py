@@ -12,7 +12,7 @@ from latcosim.config import Config, to_dict
 from latcosim.events import counts as event_counts
 from latcosim.events import derived_events, events_table, fallback_time
 from latcosim.group import TRAJECTORY_COLUMNS, Group
-from latcosim.metrics import on_arc_length_grid, string_stable, summarise_parts
+from latcosim.metrics import GridSampler, Norms, string_stable, with_ratios
 from latcosim.results import LazyTable, Results
 
 
@@ -100,6 +100,30 @@ def _concat(frames: list[pd.DataFrame]) -> pd.DataFrame:
 
 
 GRID_INPUTS = ["l", "e_lat", "e_heading", "steer", "speed"]
+PIECE_STEPS = 65536
+"""Steps of one vehicle's log read at a time by the post-processing and the export."""
+
+
+def _grid_pieces(recorder, k: int, grid: np.ndarray):
+    """Vehicle ``k``'s errors on the arc-length grid, in pieces (one per piece of its log
+    that reaches new grid points), as tables ``vehicle, index, l, ..., t, platoon``."""
+    sampler = GridSampler(grid)
+    vid = recorder.ids[k]
+    index, platoon = recorder.labels["index"][k], recorder.labels.get(
+        "platoon", np.ones(len(recorder.ids), int))[k]
+
+    def table(values):
+        return pd.DataFrame({"vehicle": np.full(len(values["l"]), vid, dtype=object),
+                             "index": index, **values, "platoon": platoon})
+
+    for log in recorder.frames([], GRID_INPUTS, PIECE_STEPS, [k]):
+        values = sampler.feed(log["l"].to_numpy(), {**{c: log[c].to_numpy() for c in
+                                                      GRID_INPUTS[1:]}, "t": log["t"].to_numpy()})
+        if len(values["l"]):
+            yield table(values)
+    rest = sampler.finish()
+    if len(rest["l"]):
+        yield table(rest)
 EVENT_INPUTS = ["l", "e_lat", "v2v_valid", "sensing_valid"]
 
 
@@ -108,7 +132,7 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     per-platoon verdicts of one group, reading one vehicle's log at a time."""
     recorder = group.recorder
     recorder.flush()
-    trajectory = LazyTable(lambda: recorder.frames(TRAJECTORY_COLUMNS, names))
+    trajectory = LazyTable(lambda: recorder.frames(TRAJECTORY_COLUMNS, names, PIECE_STEPS))
     lane_width = getattr(group.path, "lane_width", 3.2)
     inputs = [c for c in EVENT_INPUTS if c in recorder.names]
     logged, fallback = list(group.platoon.events), {}
@@ -126,7 +150,9 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
         return empty
     left = set(group.platoon.left)
     kept = [k for k, v in enumerate(recorder.ids) if v not in left]
-    reached = min((np.nanmax(recorder.store.column("l", k)) for k in kept), default=start)
+    reached = min((max(float(np.nanmax(part["l"])) if part["l"].notna().any() else -np.inf
+                       for part in recorder.frames([], ["l"], PIECE_STEPS, [k]))
+                   for k in kept), default=start)
     end = float(min(end, reached))
     if not end > start:
         return empty
@@ -135,9 +161,18 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
 
     def errors_parts():
         for k in kept:
-            yield on_arc_length_grid(recorder.vehicle_frame(k, [], GRID_INPUTS), grid)
+            yield from _grid_pieces(recorder, k, grid)
 
-    summary = summarise_parts(errors_parts())
+    norms: dict[str, Norms] = {}
+    labels: dict[str, dict] = {}
+    for part in errors_parts():
+        vid = part["vehicle"].iloc[0]
+        norms.setdefault(vid, Norms()).feed(part["l"].to_numpy(), part["e_lat"].to_numpy(),
+                                           part["e_heading"].to_numpy())
+        labels[vid] = {"index": part["index"].iloc[0], "platoon": part["platoon"].iloc[0]}
+    summary = with_ratios(pd.DataFrame([
+        {"vehicle": vid, "index": labels[vid]["index"], **n.row(),
+         "platoon": labels[vid]["platoon"]} for vid, n in norms.items()]))
     summary["min_lateral_clearance"] = summary["vehicle"].map(group.platoon.clearance)
     platoons = []
     for number, part in summary.groupby("platoon", sort=True):

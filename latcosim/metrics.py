@@ -47,6 +47,76 @@ def on_arc_length_grid(trajectory: pd.DataFrame, grid: np.ndarray) -> pd.DataFra
     return pd.concat(frames, ignore_index=True)
 
 
+class GridSampler:
+    """:func:`on_arc_length_grid` of one vehicle's log fed in pieces, in time order: each
+    :meth:`feed` returns the grid points its samples reach, :meth:`finish` the rest (NaN).
+    The values equal the whole-log interpolation (same bracketing samples)."""
+
+    def __init__(self, grid: np.ndarray, names=GRID_COLUMNS):
+        self.grid, self.names = grid, tuple(names)
+        self.next = 0
+        self.highest = -np.inf
+        self.carry: tuple[float, dict] | None = None
+
+    def feed(self, l: np.ndarray, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Samples ``l`` [m] with ``columns``; returns ``{"l": grid points, name: values}``."""
+        before = np.fmax.accumulate(np.concatenate(([self.highest], l)))[:-1]
+        keep = l > before
+        kl = l[keep]
+        values = {n: np.asarray(columns[n])[keep] for n in self.names}
+        if len(kl) and np.isfinite(kl[-1]):
+            self.highest = max(self.highest, float(kl[-1]))
+        if self.carry is not None:
+            kl = np.concatenate(([self.carry[0]], kl))
+            values = {n: np.concatenate(([self.carry[1][n]], v)) for n, v in values.items()}
+        if not len(kl):
+            return self._emit(self.next)
+        stop = int(np.searchsorted(self.grid, kl[-1], side="right"))
+        g = self.grid[self.next:max(stop, self.next)]
+        out = {"l": g, **{n: np.interp(g, kl, v, left=np.nan, right=np.nan)
+                          for n, v in values.items()}}
+        self.next = max(stop, self.next)
+        self.carry = (float(kl[-1]), {n: v[-1] for n, v in values.items()})
+        return out
+
+    def finish(self) -> dict[str, np.ndarray]:
+        """The grid points no sample reached (NaN values)."""
+        return self._emit(len(self.grid))
+
+    def _emit(self, stop: int) -> dict[str, np.ndarray]:
+        g = self.grid[self.next:stop]
+        self.next = max(stop, self.next)
+        return {"l": g, **{n: np.full(len(g), np.nan) for n in self.names}}
+
+
+class Norms:
+    """L2 norms and max |e_lat| of one vehicle's grid errors fed in pieces (trapezoids
+    across the pieces' joins included)."""
+
+    def __init__(self):
+        self.lat = self.heading = 0.0
+        self.max_abs = -np.inf
+        self.last: tuple[float, float, float] | None = None
+
+    def feed(self, l: np.ndarray, e_lat: np.ndarray, e_heading: np.ndarray) -> None:
+        """Grid points ``l`` [m] with their errors."""
+        if not len(l):
+            return
+        if self.last is not None:
+            l, e_lat, e_heading = (np.concatenate(([a], b)) for a, b in
+                                   zip(self.last, (l, e_lat, e_heading)))
+        self.lat += float(np.trapezoid(e_lat**2, l))
+        self.heading += float(np.trapezoid(e_heading**2, l))
+        self.max_abs = max(self.max_abs, float(np.max(np.abs(e_lat))))
+        self.last = (float(l[-1]), float(e_lat[-1]), float(e_heading[-1]))
+
+    def row(self) -> dict[str, float]:
+        """``l2_e_lat, l2_e, max_abs_e_lat``."""
+        return {"l2_e_lat": float(np.sqrt(self.lat)),
+                "l2_e": float(np.sqrt(self.lat + self.heading)),
+                "max_abs_e_lat": self.max_abs}
+
+
 def l2_norm(values: np.ndarray, l: np.ndarray) -> float:
     """``sqrt(integral values^2 dl)`` by the trapezoidal rule."""
     return float(np.sqrt(np.trapezoid(values**2, l)))

@@ -99,32 +99,37 @@ class Recorder:
         self.flush()
         return self.store.column("t", 0) if self.ids else np.empty(0)
 
-    def vehicle_frame(self, k: int, order: list[str], names: list[str] | None = None
-                      ) -> pd.DataFrame:
-        """Tidy table of vehicle ``k`` (0-based): ``t, vehicle, index``, the columns
-        ``names`` (default: ``order`` first, then every other recorded column), then the
-        other labels."""
+    def vehicle_frame(self, k: int, order: list[str], names: list[str] | None = None,
+                      start: int = 0, stop: int | None = None) -> pd.DataFrame:
+        """Tidy table of vehicle ``k`` (0-based) over steps ``start .. stop - 1`` (default:
+        all): ``t, vehicle, index``, the columns ``names`` (default: ``order`` first, then
+        every other recorded column), then the other labels."""
         self.flush()
         if names is None:
             names = [c for c in order if c in self._columns]
             names += [c for c in self._columns if c not in names]
-        t = self.store.column("t", k) if self.steps else np.empty(0)
+        t = self.store.column("t", k, start, stop) if self.steps else np.empty(0)
         data = {"t": t, "vehicle": np.full(len(t), self.ids[k], dtype=object)}
         if "index" in self.labels:
             data["index"] = np.full(len(t), self.labels["index"][k])
         for name in names:
             # A column another group records but this one does not: missing values.
-            data[name] = (self.store.column(name, k) if name in self._columns
+            data[name] = (self.store.column(name, k, start, stop) if name in self._columns
                           else np.full(len(t), np.nan))
         # Further labels (``platoon``) come last, so the contract's column order stays.
         for label, values in self.labels.items():
             data.setdefault(label, np.full(len(t), values[k]))
         return pd.DataFrame(data)
 
-    def frames(self, order: list[str], names: list[str] | None = None):
-        """:meth:`vehicle_frame` of every vehicle, leader first."""
-        for k in range(len(self.ids)):
-            yield self.vehicle_frame(k, order, names)
+    def frames(self, order: list[str], names: list[str] | None = None,
+               steps: int | None = None, vehicles=None):
+        """:meth:`vehicle_frame` of every vehicle (or of ``vehicles``), leader first; with
+        ``steps``, each vehicle's log in pieces of that many steps."""
+        self.flush()
+        size = steps or max(self.steps, 1)
+        for k in range(len(self.ids)) if vehicles is None else vehicles:
+            for start in range(0, max(self.steps, 1), size):
+                yield self.vehicle_frame(k, order, names, start, start + size)
 
     def to_frame(self, order: list[str]) -> pd.DataFrame:
         """Tidy table of all vehicles, one row per step and vehicle (vehicle after vehicle,

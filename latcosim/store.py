@@ -66,14 +66,19 @@ class VehicleStore:
                 self._memory.setdefault(name, []).append(np.array(block, copy=True))
         self.steps += steps
 
-    def column(self, name: str, vehicle: int) -> np.ndarray:
-        """All stored steps of column ``name`` for vehicle ``vehicle`` (0-based)."""
+    def column(self, name: str, vehicle: int, start: int = 0, stop: int | None = None
+               ) -> np.ndarray:
+        """Steps ``start .. stop - 1`` (default: all) of column ``name`` for vehicle
+        ``vehicle`` (0-based)."""
+        stop = self.steps if stop is None else min(stop, self.steps)
         if not self._spilled:
             parts = self._memory.get(name, [])
             if not parts:
                 return np.empty(0, dtype=self._dtypes.get(name, float))
-            return np.concatenate([p[:, vehicle] for p in parts])
-        return np.fromfile(self._file(name, vehicle), dtype=self._dtypes[name])
+            return np.concatenate([p[:, vehicle] for p in parts])[start:stop]
+        dtype = self._dtypes[name]
+        return np.fromfile(self._file(name, vehicle), dtype=dtype, count=max(stop - start, 0),
+                           offset=start * dtype.itemsize)
 
     @property
     def names(self) -> list[str]:

@@ -139,3 +139,39 @@ def test_on_arc_length_grid_interpolates_each_vehicle_and_is_nan_outside():
     assert np.isnan(follower["e_lat"].to_numpy()[grid > 90.0]).all()
     assert np.isfinite(follower["e_lat"].to_numpy()[grid <= 90.0]).all()
     assert out["index"].tolist()[: len(grid)] == [1] * len(grid)  # ordered by index
+
+
+def test_grid_sampler_in_pieces_equals_the_whole_log_interpolation():
+    """A log with stand-stills, a backward step and NaN after the vehicle left, fed in
+    pieces of 1, 7 and 64 samples: the same grid values as the whole-log interpolation, and
+    the streamed norms equal the whole-grid norms."""
+    from latcosim.metrics import GridSampler, Norms
+
+    rng = np.random.default_rng(5)
+    l = np.cumsum(np.abs(rng.normal(0.08, 0.05, 900))) - 5.0
+    l[100:110] = l[99]          # standing
+    l[300] = l[299] - 0.3       # a step back
+    l[850:] = np.nan            # left the platoon
+    log = pd.DataFrame({"vehicle": "v2", "index": 2, "l": l, "t": 0.01 * np.arange(900),
+                        **{c: rng.standard_normal(900) for c in ("e_lat", "e_heading",
+                                                                 "steer", "speed")}})
+    grid = np.arange(0.0, 80.0, 0.1)
+    whole = on_arc_length_grid(log, grid)
+    for size in (1, 7, 64):
+        sampler, pieces, norms = GridSampler(grid), [], Norms()
+        for start in range(0, 900, size):
+            part = log.iloc[start:start + size]
+            pieces.append(sampler.feed(part["l"].to_numpy(), {c: part[c].to_numpy() for c in
+                                                              ("e_lat", "e_heading", "steer",
+                                                               "speed", "t")}))
+        pieces.append(sampler.finish())
+        got = {c: np.concatenate([p[c] for p in pieces]) for c in ("l", "e_lat", "t")}
+        np.testing.assert_array_equal(got["l"], grid)
+        np.testing.assert_array_equal(got["e_lat"], whole["e_lat"].to_numpy())
+        np.testing.assert_array_equal(got["t"], whole["t"].to_numpy())
+        finite = np.isfinite(got["e_lat"])
+        for p in pieces:
+            ok = np.isfinite(p["e_lat"])
+            norms.feed(p["l"][ok], p["e_lat"][ok], p["e_heading"][ok])
+        expected = summarise(whole[finite.tolist()])
+        assert norms.row()["l2_e_lat"] == pytest.approx(expected["l2_e_lat"].iloc[0], rel=1e-12)
