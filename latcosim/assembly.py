@@ -9,8 +9,8 @@ import pandas as pd
 
 from latcosim import __version__
 from latcosim.config import Config, to_dict
+from latcosim.events import VehicleEvents, events_table
 from latcosim.events import counts as event_counts
-from latcosim.events import derived_events, events_table, fallback_time
 from latcosim.group import TRAJECTORY_COLUMNS, Group
 from latcosim.metrics import GridSampler, Norms, string_stable, with_ratios
 from latcosim.results import LazyTable, Results
@@ -136,11 +136,14 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     lane_width = getattr(group.path, "lane_width", 3.2)
     inputs = [c for c in EVENT_INPUTS if c in recorder.names]
     logged, fallback = list(group.platoon.events), {}
-    for log in recorder.frames([], inputs):
-        if len(log):
-            logged += derived_events(log, lane_width, config.vehicle.width)
-            for kind, seconds in fallback_time(log, config.simulation.step).items():
-                fallback.setdefault(kind, {}).update(seconds)
+    for k, vid in enumerate(recorder.ids):
+        stream = VehicleEvents(vid, lane_width, config.vehicle.width, config.simulation.step)
+        for log in recorder.frames([], inputs, PIECE_STEPS, [k]):
+            stream.feed(log)
+        rows, seconds = stream.finish()
+        logged += rows
+        for kind, value in seconds.items():
+            fallback.setdefault(kind, {})[vid] = value
     events = events_table(logged, pd.DataFrame(), lane_width, config.vehicle.width)
     start, end = group.plan.window
     empty = {"trajectory": trajectory, "events": events, "errors": pd.DataFrame(),
