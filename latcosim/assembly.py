@@ -100,7 +100,7 @@ def _concat(frames: list[pd.DataFrame]) -> pd.DataFrame:
 
 
 GRID_INPUTS = ["l", "e_lat", "e_heading", "steer", "speed"]
-PIECE_STEPS = 65536
+PIECE_STEPS = 16384
 """Steps of one vehicle's log read at a time by the post-processing and the export."""
 
 

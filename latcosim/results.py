@@ -59,7 +59,7 @@ class LazyTable:
         return self._frame
 
 
-SLICE_ROWS = 32768
+SLICE_ROWS = 16384
 """Rows encoded at a time by one thread of :func:`write_csv`."""
 
 
