@@ -145,15 +145,3 @@ def events_table(logged: list[dict], trajectory: pd.DataFrame, lane_width: float
 def counts(table: pd.DataFrame) -> dict[str, int]:
     """Events per kind."""
     return {str(k): int(v) for k, v in table["kind"].value_counts().sort_index().items()}
-
-
-def fallback_time(trajectory: pd.DataFrame, step: float) -> dict[str, dict[str, float]]:
-    """Seconds each follower spent in V2V or sensing fallback (after its first valid datum;
-    all of its log if none ever came)."""
-    out: dict[str, dict[str, float]] = {}
-    for vehicle, log in trajectory.groupby("vehicle", sort=False):
-        stream = VehicleEvents(str(vehicle), 3.2, 1.8, step)
-        stream.feed(log)
-        for kind, seconds in stream.finish()[1].items():
-            out.setdefault(kind, {})[str(vehicle)] = seconds
-    return out

@@ -83,6 +83,7 @@ class Group:
         self.watch = bool(config.traffic or config.road.sumocfg)
         self.neighbours = self.watch or bool(config.cut_ins)
         self.previous: np.ndarray | None = None
+        self.junctions: np.ndarray | None = None
         self.max_time = config.simulation.max_time or (
             (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
 
@@ -94,7 +95,7 @@ class Group:
         """Per vehicle: match its pose to its own route (near a junction, where a pose lies
         on internal lanes of other connections too); elsewhere the pose is matched to the
         nearest lane, which costs SUMO the same however long the vehicle has driven."""
-        junctions = getattr(self, "junctions", None)
+        junctions = self.junctions
         if junctions is None:
             return True
         front = self.platoon.l + self.config.vehicle.cg_to_front_bumper

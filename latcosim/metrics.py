@@ -122,16 +122,7 @@ def l2_norm(values: np.ndarray, l: np.ndarray) -> float:
     return float(np.sqrt(np.trapezoid(values**2, l)))
 
 
-def summarise_parts(parts) -> pd.DataFrame:
-    """:func:`summarise` of an errors table given in parts (each whole vehicles), one part
-    in memory at a time."""
-    rows = [summarise(part, ratios=False) for part in parts if len(part)]
-    if not rows:
-        return pd.DataFrame()
-    return with_ratios(pd.concat(rows, ignore_index=True))
-
-
-def summarise(errors: pd.DataFrame, ratios: bool = True) -> pd.DataFrame:
+def summarise(errors: pd.DataFrame) -> pd.DataFrame:
     """Per-vehicle norms on the grid: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat,
     ratio_e_lat, ratio_e[, platoon]`` (ratios: this vehicle's norm over its predecessor's
     in its platoon; NaN for leaders)."""
@@ -150,7 +141,7 @@ def summarise(errors: pd.DataFrame, ratios: bool = True) -> pd.DataFrame:
             **labels,
         })
     summary = pd.DataFrame(rows)
-    return with_ratios(summary) if ratios else summary
+    return with_ratios(summary)
 
 
 def with_ratios(summary: pd.DataFrame) -> pd.DataFrame:
