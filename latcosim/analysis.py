@@ -60,7 +60,16 @@ def ff_lateral_gain(loop: ClosedLoop, gains: ControllerGains):
 
 
 def _norm_entry(norm: Norm, vx: float) -> dict:
-    """JSON fields of a norm; a supremum reached only as omega -> inf has omega_peak null."""
+    """JSON fields of a norm; a supremum reached only as omega -> inf has omega_peak null.
+
+    ``method`` says how the value was found: ``hamiltonian`` (certified, the grid's largest
+    sample in ``grid_hinf`` as a cross-check) or ``grid`` (a ratio of responses, sampled).
+    """
+    if norm.method == "unstable":          # no finite norm: say so, no numbers
+        return {"hinf": None, "omega_peak": None, "omega_peak_time": None,
+                "supremum_at": "unstable", "attained": False, "limit_zero": None,
+                "limit_infinity": norm.limit_infinity, "peak_at_finite_frequency": None,
+                "method": "unstable", "grid_hinf": None}
     finite_max = norm.value if norm.attained else None
     at_infinity = not np.isfinite(norm.omega_peak)
     return {
@@ -72,7 +81,16 @@ def _norm_entry(norm: Norm, vx: float) -> dict:
         "limit_zero": norm.limit_zero,
         "limit_infinity": norm.limit_infinity,
         "peak_at_finite_frequency": finite_max,
+        "method": norm.method,
+        "grid_hinf": None if np.isnan(norm.grid_value) else norm.grid_value,
     }
+
+
+def _unbounded_entry(entry: dict) -> dict:
+    """The fields of a relation without a finite norm (a pole at DC): no value, no peak."""
+    return {**entry, "hinf": None, "omega_peak": 0.0, "omega_peak_time": 0.0,
+            "supremum_at": "dc", "attained": False, "limit_zero": None,
+            "peak_at_finite_frequency": None, "grid_hinf": None}
 
 
 def _strictly_below_one(gain, norm: Norm) -> bool:
@@ -152,8 +170,7 @@ def analyze(p: BicycleParameters, vx: float, gains: ControllerGains) -> dict:
     leader_dc = steady_state_error(loop)
     unbounded = bool(abs(leader_dc[0]) < 1e-9 * abs(leader_dc[1]) and abs(first_dc[0, 1]) > 1e-9)
     if unbounded:
-        entry.update(hinf=None, omega_peak=0.0, omega_peak_time=0.0, limit_zero=None,
-                     supremum_at="dc")
+        entry = _unbounded_entry(entry)
     cases["ff/e_lat"] = {
         **entry,
         "unbounded": unbounded,
@@ -181,10 +198,12 @@ def report(result: dict) -> str:
         peak = case["omega_peak"]
         where = ("as omega -> inf" if case["supremum_at"] == "infinity" else
                  "at DC" if case["supremum_at"] == "dc" else
+                 "(closed loop unstable)" if case["supremum_at"] == "unstable" else
                  f"at {peak:.4g} rad/m ({case['omega_peak_time']:.4g} rad/s)")
         value = "unbounded" if case["hinf"] is None else f"{case['hinf']:.6g}"
-        lines.append(f"{name:10s} hinf = {value} {where}; string stable: "
-                     f"{str(case['string_stable']).lower()}")
+        how = {"hamiltonian": ", certified", "grid": ", sampled"}.get(case.get("method"), "")
+        lines.append(f"{name:10s} hinf = {value} {where}{how if case['hinf'] is not None else ''}"
+                     f"; string stable: {str(case['string_stable']).lower()}")
         lines.append(f"{'':10s} {case['relation']}")
         if case.get("note"):
             lines.append(f"{'':10s} {case['note']}")

@@ -16,7 +16,7 @@ import pandas as pd
 from latcosim import config as configuration
 from latcosim.analysis import analyze
 from latcosim.exceptions import LatcosimError
-from latcosim.linear_platoon import simulate
+from latcosim.linear_platoon import predecessor_arrays, predecessors_after_leaving, simulate
 from latcosim.metrics import summarise
 
 MILD_CURVATURE = 0.1
@@ -39,21 +39,29 @@ def check(results: Path) -> dict:
     inside = (path["l"] >= window["start"]) & (path["l"] <= window["end"])
     l, kappa = path["l"].to_numpy()[inside], path["curvature"].to_numpy()[inside]
 
+    if "platoon" in measured and measured["platoon"].nunique() > 1:
+        raise LatcosimError(f"{results} holds {measured['platoon'].nunique()} platoons: "
+                            "check compares a run of one platoon with the theory")
     names = dict(zip(measured["index"], measured["vehicle"]))
-    linear = simulate(config.vehicle, vx, gains, config.platoon.vehicles, l, kappa)
+    errors = pd.read_csv(results / "errors.csv")
+    vehicles = config.platoon.vehicles
+    relinked = _relinks(results, errors, vehicles)
+    before = predecessor_arrays(relinked, l)
+    linear = simulate(config.vehicle, vx, gains, vehicles, l, kappa, predecessors=before)
+    linear = linear[linear["index"].isin(names)]         # the members that finished
     linear["vehicle"] = linear["index"].map(names)
     predicted = summarise(linear)
-    paper = simulate(config.vehicle, vx, gains, config.platoon.vehicles, l, kappa,
-                     yaw_acceleration=False)
+    paper = simulate(config.vehicle, vx, gains, vehicles, l, kappa, yaw_acceleration=False,
+                     predecessors=before)
+    paper = paper[paper["index"].isin(names)]
     paper["vehicle"] = paper["index"].map(names)
     paper_model = summarise(paper)
     # The same comparison before the first curve tighter than MILD_CURVATURE (on the test
     # track: the first 880 m, up to the hairpin), where angles stay small.
-    errors = pd.read_csv(results / "errors.csv")
     tight = np.flatnonzero(np.abs(kappa) > MILD_CURVATURE)
-    before = l[tight[0]] if len(tight) else np.inf
+    mild_until = l[tight[0]] if len(tight) else np.inf
     away = []
-    for index, e in errors[errors["l"] < before].groupby("index"):
+    for index, e in errors[errors["l"] < mild_until].groupby("index"):
         lin = linear[linear["index"] == index]
         predicted_e = np.interp(e["l"], lin["l"], lin["e_lat"])
         away.append(float(np.sqrt(np.sum(e["e_lat"] ** 2) / np.sum(predicted_e**2))) - 1.0)
@@ -78,9 +86,12 @@ def check(results: Path) -> dict:
         "bound": bound,
         "bound_relation": case["relation"],
         "ratios_within_bound": None if bound is None else bool((ratios <= bound).all()),
+        "relinked": {names.get(i, f"index {i}"): [
+            {"from_l": step_l, "predecessor": names.get(j, f"index {j}")}
+            for step_l, j in chain[1:]] for i, chain in relinked.items()},
         "max_abs_relative_difference": float(np.max(np.abs(table["relative_difference"]))),
         "mild_curvature": MILD_CURVATURE,
-        "mild_until_l": float(before),
+        "mild_until_l": float(mild_until),
         "max_abs_relative_difference_mild_curves": float(
             np.max(np.abs(table["relative_difference_before_tight_curve"]))),
         "max_abs_relative_difference_paper_model": float(
@@ -92,14 +103,47 @@ def check(results: Path) -> dict:
     return report
 
 
+def _relinks(results: Path, errors: pd.DataFrame, vehicles: int) -> dict:
+    """Followers re-linked to an earlier member after a member left (``member_left``
+    events): ``index -> [(l_from, predecessor), ...]``, the switch at the follower's arc
+    length when its predecessor left."""
+    events_file = results / "events.csv"
+    if not events_file.is_file():
+        return {}
+    events = pd.read_csv(events_file)
+    events = events[events["kind"] == "member_left"]
+    if events.empty:
+        return {}
+    trajectory = pd.read_csv(results / "trajectory.csv", usecols=["t", "vehicle", "index", "l"])
+    index_of = dict(zip(trajectory["vehicle"], trajectory["index"]))
+    left_at = {int(index_of[v]): float(t) for v, t in zip(events["vehicle"], events["t"])
+               if v in index_of}
+
+    def arc_length_at(index: int, t: float) -> float:
+        rows = trajectory[(trajectory["index"] == index) & (trajectory["t"] >= t - 1e-9)]
+        return float(rows["l"].iloc[0]) if len(rows) else float("nan")
+
+    return predecessors_after_leaving(vehicles, left_at, arc_length_at)
+
+
 def report_text(report: dict) -> str:
     """Plain-text table of :func:`check`."""
     table = pd.DataFrame(report["vehicles"])
-    lines = [table.to_string(index=False, float_format=lambda v: f"{v:.4g}")]
     bound = report["bound"]
-    lines.append(f"case {report['case']}: bound on ratios = "
-                 f"{'unbounded' if bound is None else f'{bound:.6g}'}; ratios within bound: "
-                 f"{report['ratios_within_bound']}")
+    if bound is None:
+        table = table.drop(columns="bound")
+    lines = [table.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-")]
+    if bound is None:
+        lines.append(f"case {report['case']}: no finite bound on the ratios (the relation is "
+                     "unbounded: see latcosim analyze), so the ratios are not checked against "
+                     "one")
+    else:
+        lines.append(f"case {report['case']}: bound on ratios = {bound:.6g}; ratios within "
+                     f"bound: {str(report['ratios_within_bound']).lower()}")
+    for vehicle, steps in report.get("relinked", {}).items():
+        for step in steps:
+            lines.append(f"{vehicle} follows {step['predecessor']} from l = "
+                         f"{step['from_l']:.1f} m (a member left); the linear model does too")
     lines.append("co-simulation vs linear model (yaw acceleration included), l2_e_lat: max "
                  f"|relative difference| = {100 * report['max_abs_relative_difference']:.2f} % "
                  f"over the window, {100 * report['max_abs_relative_difference_mild_curves']:.2f}"

@@ -186,15 +186,21 @@ class Norm:
     Attributes
     ----------
     value : float
-        The norm.
+        The norm (``inf`` for an unstable system).
     omega_peak : float
         Spatial frequency of the peak [rad/m]; 0 for a peak at DC, ``inf`` when the supremum
         is the limit at infinite frequency.
     limit_infinity, limit_zero : float
-        Largest singular value as omega -> inf and as omega -> 0 (at the sweep's ends,
-        stretched by 1e6 and 1e-2).
+        Largest singular value as omega -> inf and at omega = 0 (``inf`` with a pole at 0).
     attained : bool
         The supremum is attained at a finite frequency (false: approached only in a limit).
+    method : str
+        ``"hamiltonian"`` (certified: no frequency has a larger gain than ``value`` times
+        ``1 + 2 tolerance``), ``"unstable"`` or ``"grid"`` (a sampled gain function, not
+        certified).
+    grid_value : float
+        The largest gain on the log grid of the cross-check (never above ``value`` beyond
+        the tolerance; ``nan`` when not computed).
     """
 
     value: float
@@ -202,6 +208,8 @@ class Norm:
     limit_infinity: float
     limit_zero: float
     attained: bool
+    method: str = "grid"
+    grid_value: float = float("nan")
 
 
 def largest_singular_value(response: np.ndarray) -> np.ndarray:
@@ -210,8 +218,13 @@ def largest_singular_value(response: np.ndarray) -> np.ndarray:
 
 
 def hinf_norm(gain, lower: float = 1e-5, upper: float = 1e3, points: int = 1500) -> Norm:
-    """Hinf norm of a map given by ``gain(omega) -> sigma_max``: a log sweep, then a bounded
-    scalar refinement around the best sample, plus the limits at 0 and infinity."""
+    """Supremum of a gain function ``gain(omega) -> sigma_max`` on a log sweep, refined by a
+    bounded scalar search around the best sample, plus the limits at 0 and infinity.
+
+    Not certified (a resonance narrower than the grid can be missed): the norm of a
+    state-space system comes from :func:`hamiltonian_norm`; this serves as its cross-check
+    and for gain functions that are not one system (ratios of responses).
+    """
     omega = np.logspace(np.log10(lower), np.log10(upper), points)
     values = gain(omega)
     k = int(np.argmax(values))
@@ -229,9 +242,108 @@ def hinf_norm(gain, lower: float = 1e-5, upper: float = 1e3, points: int = 1500)
     return Norm(float(peak_value), peak_omega, at_inf, at_zero, attained=True)
 
 
-def system_norm(system: StateSpace) -> Norm:
-    """Hinf norm of a state-space map (sweep and refinement)."""
-    return hinf_norm(lambda w: largest_singular_value(system.response(w)))
+HINF_TOLERANCE = 1e-9
+"""Relative tolerance of :func:`hamiltonian_norm`: the true norm lies in
+``[value, value (1 + 2 HINF_TOLERANCE)]``."""
+
+
+def _sigma_at(system: StateSpace, omega: float) -> float:
+    return float(largest_singular_value(system.response(np.array([omega])))[0])
+
+
+def _imaginary_axis_frequencies(system: StateSpace, gamma: float) -> np.ndarray:
+    """Frequencies ``omega >= 0`` where ``sigma(H(j omega)) = gamma``: the imaginary-axis
+    eigenvalues of the Hamiltonian matrix of ``gamma`` (Boyd, Balakrishnan and Kabamba 1989).
+
+    An eigenvalue counts as imaginary when its real part is below 1e-7 of its size (the
+    Hamiltonian structure keeps true crossings on the axis; a double crossing at a tangent
+    peak splits by O(sqrt(eps)) numerically, which the threshold accepts). Candidates are
+    confirmed by evaluating the gain there.
+    """
+    A, B, C, D = system.A, system.B, system.C, system.D
+    p, m = D.shape
+    R = D.T @ D - gamma * gamma * np.eye(m)
+    S = D @ D.T - gamma * gamma * np.eye(p)
+    Rinv = np.linalg.inv(R)
+    Ahat = A - B @ Rinv @ D.T @ C
+    H = np.block([[Ahat, -gamma * B @ Rinv @ B.T],
+                  [gamma * C.T @ np.linalg.inv(S) @ C, -Ahat.T]])
+    eig = np.linalg.eigvals(H)
+    scale = max(1.0, float(np.max(np.abs(eig)))) if len(eig) else 1.0
+    close = np.abs(eig.real) <= 1e-7 * np.maximum(np.abs(eig), 1e-3 * scale)
+    return np.unique(np.round(np.abs(eig[close].imag), 12))
+
+
+def hamiltonian_norm(system: StateSpace, tolerance: float = HINF_TOLERANCE,
+                     cross_check: bool = True) -> Norm:
+    """Certified Hinf norm of a stable state-space system, with its peak frequency.
+
+    The two-step algorithm of Bruinsma and Steinbuch (1990): from a lower bound ``gamma_lb``
+    (the gain at DC, at infinity and at the poles' frequencies), the imaginary-axis
+    eigenvalues of the Hamiltonian matrix of ``gamma = (1 + 2 tolerance) gamma_lb`` give the
+    frequency intervals where the gain exceeds ``gamma``; the gain at their midpoints is the
+    next lower bound. When no interval remains, ``gamma`` bounds the gain at every frequency.
+    ``cross_check`` also samples a log grid (:func:`hinf_norm`) and raises if it finds a
+    larger gain.
+    """
+    A, D = system.A, system.D
+    poles = np.linalg.eigvals(A) if A.size else np.array([])
+    at_inf = float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0
+    if np.any(poles.real >= 0.0):
+        singular = np.any(np.abs(poles) < 1e-12)
+        return Norm(float("inf"), float("nan"), at_inf,
+                    float("inf") if singular else _sigma_at(system, 0.0), attained=False,
+                    method="unstable")
+    at_zero = _sigma_at(system, 0.0)
+    candidates = [(at_zero, 0.0)]
+    for w in np.unique(np.concatenate((np.abs(poles), np.abs(poles.imag)))):
+        if w > 0.0:
+            candidates.append((_sigma_at(system, float(w)), float(w)))
+    best_value, best_omega = max(candidates)
+    interval = None
+    for _ in range(100):
+        lower = max(best_value, at_inf)
+        if lower == 0.0:
+            break
+        gamma = (1.0 + 2.0 * tolerance) * lower
+        omegas = _imaginary_axis_frequencies(system, gamma)
+        if len(omegas) == 0:
+            break
+        edges = np.concatenate(([0.0], omegas)) if len(omegas) % 2 else omegas
+        improved = False
+        for a, b in zip(edges[:-1], edges[1:]):
+            w = 0.5 * (a + b)
+            value = _sigma_at(system, w)
+            if value > best_value:
+                best_value, best_omega, improved, interval = value, w, True, (a, b)
+        if not improved:
+            break                      # spurious crossings only: gamma bounds the gain
+    else:  # pragma: no cover - the iteration converges quadratically
+        raise ArithmeticError("Hamiltonian Hinf iteration did not converge")
+    if interval is not None and interval[1] > interval[0]:
+        # the value is certified; on a flat peak its frequency is not: maximise inside the
+        # last interval above gamma, which holds the peak
+        local = minimize_scalar(lambda w: -_sigma_at(system, w), bounds=interval,
+                                method="bounded", options={"xatol": 1e-12 * interval[1]})
+        if -local.fun >= best_value:
+            best_value, best_omega = float(-local.fun), float(local.x)
+    if at_inf >= best_value * (1.0 - 1e-12):
+        value, omega_peak, attained = at_inf, float("inf"), False
+    else:
+        value, omega_peak, attained = best_value, best_omega, True
+    grid = float("nan")
+    if cross_check:
+        grid = hinf_norm(lambda w: largest_singular_value(system.response(w))).value
+        if grid > value * (1.0 + 1e-6) + 1e-12:
+            raise ArithmeticError(f"Hinf cross-check failed: the grid finds {grid:.9g} above "
+                                  f"the Hamiltonian bound {value:.9g}")
+    return Norm(float(value), float(omega_peak), at_inf, at_zero, attained=attained,
+                method="hamiltonian", grid_value=grid)
+
+
+def system_norm(system: StateSpace, cross_check: bool = True) -> Norm:
+    """Hinf norm of a state-space map (:func:`hamiltonian_norm`, certified)."""
+    return hamiltonian_norm(system, cross_check=cross_check)
 
 
 def rank_deficient_identity_bound(system: StateSpace, omega: np.ndarray,

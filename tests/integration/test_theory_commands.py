@@ -142,3 +142,24 @@ def test_check_small_real_run(small_run):
     assert len(table) == 3
     # the linear model's own ratios are those of a string-stable map as well
     assert (table["ratio_e_lat_linear"].iloc[1:] < 1.0).all()
+
+
+def test_check_ff_run_where_a_member_left(tmp_path):
+    # FF, 3 vehicles, member 2 removed at 40 s: v3 then follows v1, in SUMO and in the linear
+    # model; had the model kept a linear v2, its v3 would be 50 % off (24.6 vs 15.8)
+    out = tmp_path / "run"
+    result = latcosim("run", EXPERIMENTS / "paper_ff.toml", "--set", "platoon.vehicles=3",
+                      "--set", "removals=[{time = 40.0, member = 2}]", "--out", out, "--quiet")
+    assert result.returncode == 0, result.stderr
+    result = latcosim("check", out)
+    assert result.returncode == 0, result.stderr
+    assert "None" not in result.stdout and "bound" not in result.stdout.splitlines()[0]
+    assert "no finite bound" in result.stdout
+    assert "v3 follows v1 from l = " in result.stdout
+    report = json.loads((out / "theory_check.json").read_text())
+    assert report["bound"] is None and report["ratios_within_bound"] is None
+    assert [v["vehicle"] for v in report["vehicles"]] == ["v1", "v3"]
+    (step,) = report["relinked"]["v3"]
+    assert step["predecessor"] == "v1" and 300.0 < step["from_l"] < 400.0   # ~10 m/s x 40 s
+    v3 = report["vehicles"][1]
+    assert abs(v3["relative_difference"]) < 0.05

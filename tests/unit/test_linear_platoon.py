@@ -143,3 +143,39 @@ def test_unknown_strategy_raises():
     l, kappa = curvature_profile(step=0.5)
     with pytest.raises(ValueError, match="strategy"):
         linear_platoon.simulate(P, VX, replace(TABLE_II, strategy="magic"), 2, l, kappa)
+
+
+# --- members that leave: the follower re-links to the member before -----------------------
+
+
+@pytest.mark.parametrize("strategy", ["ff", "lfp"])
+def test_relinked_follower_matches_a_platoon_without_the_member(strategy):
+    gains = replace(TABLE_II, strategy=strategy)
+    l, kappa = curvature_profile()
+    # vehicle 3 follows vehicle 1 all along: it is the second vehicle of a 2-vehicle platoon
+    relinked = linear_platoon.simulate(P, VX, gains, 3, l, kappa,
+                                       predecessors={3: np.ones(len(l), int)})
+    pair = linear_platoon.simulate(P, VX, gains, 2, l, kappa)
+    np.testing.assert_allclose(relinked[relinked["index"] == 3]["e_lat"].to_numpy(),
+                               pair[pair["index"] == 2]["e_lat"].to_numpy(), rtol=1e-12,
+                               atol=1e-15)
+    # switching at 100 m: identical to the full chain before, different after
+    switched = linear_platoon.simulate(P, VX, gains, 3, l, kappa,
+                                       predecessors={3: np.where(l >= 100.0, 1, 2)})
+    chain = linear_platoon.simulate(P, VX, gains, 3, l, kappa)
+    a = switched[switched["index"] == 3]["e_lat"].to_numpy()
+    b = chain[chain["index"] == 3]["e_lat"].to_numpy()
+    np.testing.assert_allclose(a[l < 100.0], b[l < 100.0], rtol=1e-12, atol=1e-15)
+    assert np.max(np.abs(a[l > 110.0] - b[l > 110.0])) > 1e-3 * np.max(np.abs(b))
+
+
+def test_predecessors_after_leaving_follow_the_chain():
+    # members 3 and then 2 leave: 4 follows 3, then 2 (at its l when 3 left), then 1
+    arc = {4: lambda t: 10.0 * t, 5: lambda t: 10.0 * t - 20.0}
+    steps = linear_platoon.predecessors_after_leaving(
+        5, {3: 5.0, 2: 8.0}, lambda index, t: arc[index](t) if index in arc else np.nan)
+    assert steps[4] == [(-np.inf, 3), (50.0, 2), (80.0, 1)]
+    assert 5 not in steps                                    # 5 keeps following 4
+    assert linear_platoon.predecessors_after_leaving(3, {3: 1.0}, lambda i, t: 0.0) == {}
+    arrays = linear_platoon.predecessor_arrays(steps, np.array([0.0, 50.0, 79.0, 90.0]))
+    np.testing.assert_array_equal(arrays[4], [3, 2, 2, 1])

@@ -455,4 +455,49 @@ def test_norm_at_dc_and_at_infinity():
     norm = theory.system_norm(high_pass)
     assert norm.value == pytest.approx(2.0, rel=1e-9)
     assert norm.omega_peak == np.inf and norm.attained is False
-    assert norm.limit_zero == pytest.approx(2e-7, rel=1e-3)
+    assert norm.limit_zero == pytest.approx(0.0, abs=1e-12)       # H(0) = 0 exactly
+    assert norm.method == "hamiltonian"
+
+
+def _parallel(first: theory.StateSpace, second: theory.StateSpace) -> theory.StateSpace:
+    from scipy.linalg import block_diag
+
+    return theory.StateSpace(A=block_diag(first.A, second.A), B=np.vstack((first.B, second.B)),
+                             C=np.hstack((first.C, second.C)), D=first.D + second.D)
+
+
+def test_hinf_finds_a_narrow_resonance_the_grid_misses():
+    # a broad peak 1 / (2 zeta sqrt(1 - zeta^2)) = 2.066 (zeta 0.25) at 1 rad/m, plus a
+    # resonance of gain 5.0 at damping 1e-4 at 37 rad/m: far narrower than the grid's steps
+    broad = second_order(0.25, 1.0)
+    zeta, wn = 1e-4, 37.0
+    narrow = second_order(zeta, wn)
+    narrow = theory.StateSpace(narrow.A, narrow.B, narrow.C * 5.0 * 2.0 * zeta, narrow.D)
+    system = _parallel(broad, narrow)
+    grid = theory.hinf_norm(lambda w: theory.largest_singular_value(system.response(w)))
+    assert grid.value == pytest.approx(2.066, abs=1e-3)          # the grid alone misses it
+    norm = theory.system_norm(system, cross_check=False)
+    peak = np.abs(system.response(np.linspace(36.99, 37.01, 200001))[:, 0, 0]).max()
+    assert norm.value == pytest.approx(peak, rel=1e-7) and norm.value > 4.99
+    assert norm.omega_peak == pytest.approx(wn, rel=1e-6) and norm.attained is True
+    control = pytest.importorskip("control")
+    assert norm.value == pytest.approx(control.norm(system.to_control(), "inf", tol=1e-10),
+                                       rel=1e-6)
+
+
+def test_hinf_of_an_unstable_system_is_infinite():
+    unstable = theory.StateSpace(A=np.array([[0.5]]), B=np.array([[1.0]]),
+                                 C=np.array([[1.0]]), D=np.zeros((1, 1)))
+    norm = theory.system_norm(unstable)
+    assert norm.value == np.inf and norm.method == "unstable" and norm.attained is False
+
+
+def test_analyze_unbounded_relation_has_no_peak_value():
+    case = analysis.analyze(P, 10.0, TABLE_II)["cases"]["ff/e_lat"]
+    assert case["unbounded"] is True and case["hinf"] is None
+    assert case["attained"] is False and case["peak_at_finite_frequency"] is None
+    assert case["supremum_at"] == "dc" and case["grid_hinf"] is None
+    for name, other in analysis.analyze(P, 10.0, TABLE_II)["cases"].items():
+        if name != "ff/e_lat":
+            assert other["method"] == "hamiltonian"
+            assert other["grid_hinf"] <= other["hinf"] * (1 + 1e-6)
