@@ -28,6 +28,7 @@ Predecessor-to-follower relations derived from the control laws (see :func:`case
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -311,7 +312,7 @@ def hamiltonian_norm(system: StateSpace, tolerance: float = HINF_TOLERANCE,
             break
         edges = np.concatenate(([0.0], omegas)) if len(omegas) % 2 else omegas
         improved = False
-        for a, b in zip(edges[:-1], edges[1:]):
+        for a, b in itertools.pairwise(edges):
             w = 0.5 * (a + b)
             value = _sigma_at(system, w)
             if value > best_value:
