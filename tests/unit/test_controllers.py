@@ -1,7 +1,8 @@
 """Tests of the control laws (controllers/*) without SUMO.
 
 The closed loop mirrors latcosim.cosim.loop step by step: project on the desired path with
-the previous arc length as hint, heading error wrapped, exact error rates, Observation,
+the previous arc length as hint, heading error wrapped, exact error rates (written out in
+the test), Observation,
 steer, clip, bicycle step with the speed held. The steady state on a circle is checked
 against the exact steady state of the nonlinear model solved independently.
 """
@@ -22,7 +23,6 @@ from controllers.learn_from_predecessor import LearnFromPredecessor
 from controllers.registry import STRATEGIES, make_controller
 from latcosim import vehicle
 from latcosim.path import DesiredPath, wrap_angle
-from latcosim.tracking import error_rates
 from latcosim.vehicle import PSI, VY, BicycleParameters, X, Y
 
 P = BicycleParameters()
@@ -106,11 +106,15 @@ def observe(path: DesiredPath, state: np.ndarray, l_hint: np.ndarray, vx: np.nda
     track = path.project(state[:, X], state[:, Y], l_hint)
     e_heading = wrap_angle(state[:, PSI] - track.heading)
     vy, r = state[:, VY], state[:, vehicle.R]
-    rates = error_rates(track.e_lat, e_heading, track.curvature, vx, vy, r)
+    # The exact rates, written out here (latcosim.tracking has its own test against plane
+    # geometry): the closed loop does not lean on the helper it would be checking.
+    kappa = track.curvature
+    l_rate = (vx * np.cos(e_heading) - vy * np.sin(e_heading)) / (1.0 - kappa * track.e_lat)
     return Observation(
         t=t, x=state[:, X], y=state[:, Y], psi=state[:, PSI], vx=vx, vy=vy, r=r, l=track.l,
-        e_lat=track.e_lat, e_heading=e_heading, e_lat_rate=rates.e_lat,
-        e_heading_rate=rates.e_heading, l_rate=rates.l, curvature=track.curvature)
+        e_lat=track.e_lat, e_heading=e_heading,
+        e_lat_rate=vx * np.sin(e_heading) + vy * np.cos(e_heading),
+        e_heading_rate=r - kappa * l_rate, l_rate=l_rate, curvature=kappa)
 
 
 def circle(radius: float) -> DesiredPath:

@@ -13,7 +13,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim.events import COLUMNS, counts, derived_events, events_table, intervals
+from latcosim.events import (
+    COLUMNS,
+    VehicleEvents,
+    counts,
+    derived_events,
+    events_table,
+    intervals,
+)
 
 LANE, WIDTH = 3.5, 1.5  # limit 1.75 - 0.75 = 1.0 m, exact in binary
 LIMIT = 1.0
@@ -199,3 +206,66 @@ def test_counts_per_kind():
                    "v2v_fallback": 3}
     assert list(got) == sorted(got)
     assert all(type(k) is str and type(v) is int for k, v in got.items())
+
+
+# -- the log fed in pieces (as results.py streams a real run, 16384 steps a piece) ----------
+def expected_details(fallback_kind: str) -> dict[tuple, str]:
+    """(vehicle, kind, start step) -> detail, written out from the hand-made data."""
+    out = {}
+    for vid, kind, a, b in expected_events(fallback_kind):
+        t0, t1 = T[a], T[b]
+        l1 = 10.0 * t1 + 20.0 * (3 - INDEX[vid])
+        detail = f"until t = {t1:.2f} s, l = {l1:.1f} m ({t1 - t0:.2f} s)"
+        if kind == "lane_departure":
+            detail += f", max |e_lat| {max(abs(e) for e in E_LAT[vid][a:b + 1]):.2f} m"
+        out[(vid, kind, a)] = detail
+    return out
+
+
+def fed_in_pieces(frame: pd.DataFrame, cuts: list[int], step: float = 0.1):
+    rows, seconds = [], {}
+    for vid, log in frame.groupby("vehicle", sort=True):
+        stream = VehicleEvents(vid, LANE, WIDTH, step)
+        bounds = [0, *cuts, len(log)]
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            stream.feed(log.iloc[a:b])
+        found, per_kind = stream.finish()
+        rows += found
+        seconds[vid] = per_kind
+    return rows, seconds
+
+
+@pytest.mark.parametrize("cuts", [[], [2], [1, 2], [5], [6], [10, 11], [11],
+                                  list(range(1, 12))])
+def test_intervals_across_pieces_are_joined(cuts):
+    """Runs that cross a join (p0's departure over steps 1-2, p1's fallback over 5-6 and
+    10-11, p2's over everything) are one row each, with their true end and peak, whatever
+    the cuts; the fallback seconds count the invalid steps after the first valid one."""
+    rows, seconds = fed_in_pieces(trajectory(), cuts)
+    got = {}
+    for row in rows:
+        a = int(np.flatnonzero(np.isclose(T, row["t"]))[0])
+        assert row["l"] == pytest.approx(10.0 * T[a] + 20.0 * (3 - INDEX[row["vehicle"]]))
+        got[(row["vehicle"], row["kind"], a)] = row["detail"]
+    assert len(rows) == len(got)
+    assert got == expected_details("v2v_fallback")
+    assert seconds == {"p0": {}, "p1": {"v2v_fallback": 0.4}, "p2": {"v2v_fallback": 1.2}}
+    for vid in INDEX:
+        times = [r["t"] for r in rows if r["vehicle"] == vid]
+        assert times == sorted(times)
+
+
+def test_rows_after_leaving_are_skipped_in_pieces():
+    """Rows with l NaN (after the vehicle left) in a later piece neither close nor extend
+    an interval."""
+    frame = trajectory()
+    p0 = frame[frame["vehicle"] == "p0"].reset_index(drop=True)
+    gone = p0.iloc[[2]].assign(l=np.nan, e_lat=5.0, t=T[2] + 0.05)
+    stream = VehicleEvents("p0", LANE, WIDTH, 0.1)
+    stream.feed(p0.iloc[:2])
+    stream.feed(gone)
+    stream.feed(p0.iloc[2:])
+    rows, _ = stream.finish()
+    assert [(r["t"], r["detail"]) for r in rows] == [
+        (T[1], "until t = 0.20 s, l = 42.0 m (0.10 s), max |e_lat| 1.30 m"),
+        (T[11], "until t = 1.10 s, l = 51.0 m (0.00 s), max |e_lat| 1.01 m")]

@@ -12,6 +12,7 @@ import pytest
 
 from latcosim.metrics import (
     GRID_COLUMNS,
+    Norms,
     l2_norm,
     monotone_rows,
     on_arc_length_grid,
@@ -175,3 +176,38 @@ def test_grid_sampler_in_pieces_equals_the_whole_log_interpolation():
             norms.feed(p["l"][ok], p["e_lat"][ok], p["e_heading"][ok])
         expected = summarise(whole[finite.tolist()])
         assert norms.row()["l2_e_lat"] == pytest.approx(expected["l2_e_lat"].iloc[0], rel=1e-12)
+
+
+# -- Norms: the streamed norms of results.py ------------------------------------------------
+def test_norms_fed_in_pieces_equal_closed_forms():
+    """e_lat = a sin(2 pi l / L), e_heading = c cos(2 pi l / L) over one period L on a uniform
+    grid: the trapezoidal rule is exact for these squares, so ||e_lat||^2 = a^2 L / 2 and
+    ||e||^2 = (a^2 + c^2) L / 2; fed in three unequal pieces, the joins' trapezoids count."""
+    a, c, length = 0.3, 0.05, 40.0
+    l = np.linspace(0.0, length, 401)
+    e_lat, e_heading = a * np.sin(2 * np.pi * l / length), c * np.cos(2 * np.pi * l / length)
+    norms = Norms()
+    for piece in (slice(0, 37), slice(37, 38), slice(38, 250), slice(250, 250),
+                  slice(250, None)):
+        norms.feed(l[piece], e_lat[piece], e_heading[piece])
+    row = norms.row()
+    assert row["l2_e_lat"] == pytest.approx(a * np.sqrt(length / 2), rel=1e-12)
+    assert row["l2_e"] == pytest.approx(np.sqrt((a**2 + c**2) * length / 2), rel=1e-12)
+    assert row["max_abs_e_lat"] == pytest.approx(a, rel=1e-12)  # l = 10 m is a grid point
+
+
+def test_norms_heading_part_is_its_own_integral():
+    """Constant errors: ||e||^2 - ||e_lat||^2 = c^2 L exactly, whatever e_lat is."""
+    norms = Norms()
+    l = np.linspace(0.0, 10.0, 11)
+    norms.feed(l[:4], np.full(4, 0.2), np.full(4, 0.01))
+    norms.feed(l[4:], np.full(7, 0.2), np.full(7, 0.01))
+    row = norms.row()
+    assert row["l2_e_lat"] ** 2 == pytest.approx(0.04 * 10.0, rel=1e-12)
+    assert row["l2_e"] ** 2 - row["l2_e_lat"] ** 2 == pytest.approx(1e-4 * 10.0, rel=1e-9)
+    assert row["max_abs_e_lat"] == 0.2
+
+
+def test_norms_of_nothing():
+    row = Norms().row()
+    assert row["l2_e_lat"] == 0.0 and row["l2_e"] == 0.0 and row["max_abs_e_lat"] == -np.inf

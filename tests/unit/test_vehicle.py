@@ -241,3 +241,40 @@ def test_standing_vehicle_does_not_drift():
     for _ in range(500):
         state = vehicle.step(state, np.array([0.3]), np.array([0.0]), 0.01, P)
     np.testing.assert_allclose(state[0], [5.0, -2.0, 0.7, 0.0, 0.0], atol=1e-12)
+
+
+def bicycle_rates(t, y, delta0, steer_rate, vx):
+    """The model's equations written out independently of latcosim (state X, Y, psi, vy, r;
+    front force Cf (delta - (vy + a r)/vx) cos(delta), rear Cr (b r - vy)/vx)."""
+    _, _, psi, vy, r = y
+    d = delta0 + steer_rate * t
+    front = CF * (d - (vy + A * r) / vx) * np.cos(d)
+    rear = CR * (B * r - vy) / vx
+    return [vx * np.cos(psi) - vy * np.sin(psi), vx * np.sin(psi) + vy * np.cos(psi), r,
+            (front + rear) / M - vx * r, (A * front - B * rear) / IZ]
+
+
+@pytest.mark.parametrize(("vx", "delta0", "steer_rate"),
+                         [(15.0, 0.0, 0.5), (25.0, 0.05, -0.8), (3.0, -0.02, 0.3)])
+def test_steering_ramp_matches_a_fine_step_reference(vx, delta0, steer_rate):
+    """Steering that changes at ``steer_rate`` within the step: 0.1 s of latcosim's RK4
+    (steps of 0.01 s, the angle ramping within each) against an adaptive DOP853 solution of
+    the same equations at rtol 1e-12. RK4 on the ramp is O(h^4) per unit time; a stage that
+    used a wrong angle within the step (e.g. the last stage at the mid-step angle, an error
+    of rate h / 2 = 2.5e-3 rad) is O(h) and shows as a relative error of ~1e-2."""
+    from scipy.integrate import solve_ivp
+
+    dt, steps = 0.01, 10
+    state = np.zeros((1, 5))
+    state[0, PSI] = 0.3
+    start = state[0].copy()
+    for j in range(steps):
+        state = vehicle.step(state, np.array([delta0 + steer_rate * j * dt]), np.array([vx]),
+                             dt, P, steer_rate=np.array([steer_rate]))
+    reference = solve_ivp(bicycle_rates, (0.0, steps * dt), start, method="DOP853",
+                          rtol=1e-12, atol=1e-14, args=(delta0, steer_rate, vx)).y[:, -1]
+    # RK4's own error here is below 1e-5 of the values (1e-6 m, 1e-7 rad in pose); a wrong
+    # stage angle makes it 1e-2 (1e-4 m, 1e-4 rad).
+    scale = np.maximum(np.abs(reference[[VY, R]]), 0.01)
+    assert np.max(np.abs(state[0, [VY, R]] - reference[[VY, R]]) / scale) < 1e-3
+    np.testing.assert_allclose(state[0, [X, Y, PSI]], reference[[X, Y, PSI]], rtol=0, atol=1e-6)
