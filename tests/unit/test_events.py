@@ -7,6 +7,7 @@ first valid step, never for the leader (index 1).
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter
 
 import numpy as np
@@ -227,7 +228,7 @@ def fed_in_pieces(frame: pd.DataFrame, cuts: list[int], step: float = 0.1):
     for vid, log in frame.groupby("vehicle", sort=True):
         stream = VehicleEvents(vid, LANE, WIDTH, step)
         bounds = [0, *cuts, len(log)]
-        for a, b in zip(bounds[:-1], bounds[1:]):
+        for a, b in itertools.pairwise(bounds):
             stream.feed(log.iloc[a:b])
         found, per_kind = stream.finish()
         rows += found
