@@ -9,6 +9,7 @@ import numpy as np
 from latcosim.vehicle import BicycleParameters
 
 OUTPUTS = ("e_lat", "e")
+LEADER_LAWS = ("paper", "pure_pursuit", "stanley")
 
 
 @dataclass(frozen=True)
@@ -18,7 +19,9 @@ class ControllerGains:
     Attributes
     ----------
     strategy : str
-        Control law name in the registry (``"ff"`` or ``"lfp"``).
+        Control law name in the registry: ``"ff"``, ``"lfp"`` (the paper's),
+        ``"pure_pursuit"``, ``"stanley"`` (every vehicle tracks the desired path) or
+        ``"look_ahead"`` (followers steer on the sensed predecessor pose only).
     output : str
         LFP output ``y``: ``"e_lat"`` (y = e_lat, scalar gains) or ``"e"`` (y = [e_lat,
         e_heading], gains of length 2).
@@ -33,6 +36,28 @@ class ControllerGains:
     k_ff : float or None
         Feedforward gain on the path curvature [m]; ``None`` computes it every step from the
         vehicle parameters and the current speed (:func:`feedforward_gain`).
+    look_ahead : float
+        Pure pursuit: look-ahead distance at standstill [m]; the goal point lies
+        ``look_ahead + look_ahead_time vx`` along the desired path ahead of the C.G.
+    look_ahead_time : float
+        Pure pursuit: look-ahead time [s] (the speed-proportional part of the distance).
+    stanley_gain : float
+        Stanley: gain k [1/s] of ``atan(k e_front / (k_soft + vx))``.
+    stanley_softening : float
+        Stanley: softening speed k_soft [m/s].
+    stanley_yaw_damping : float
+        Stanley: yaw-rate damping k_yaw [s] on ``r - vx kappa`` (Hoffmann et al. 2007).
+    follower_look_ahead : float
+        Look-ahead follower: distance d [m] ahead of the follower's C.G. of the point kept
+        on the predecessor's heading line. The default, half the default spacing, cancels
+        the chord's corner cutting to first order (see :mod:`latcosim.baselines_theory`).
+    follower_gains : tuple of float
+        Look-ahead follower: ``[k_y [rad/m], k_psi [-]]`` on the look-ahead point's offset
+        from the predecessor's heading line and on the relative yaw.
+    leader : str
+        Look-ahead follower strategy: the leader's law on the desired path, ``"paper"``
+        (``-K_P e - K_D e_dot + k_ff kappa``, as FF and LFP leaders), ``"pure_pursuit"``
+        or ``"stanley"``.
     """
 
     strategy: str = "lfp"
@@ -42,8 +67,29 @@ class ControllerGains:
     k_lp: tuple[float, ...] = (-0.04,)
     k_ld: tuple[float, ...] = (-0.3,)
     k_ff: float | None = None
+    look_ahead: float = 4.0
+    look_ahead_time: float = 0.6
+    stanley_gain: float = 2.5
+    stanley_softening: float = 1.0
+    stanley_yaw_damping: float = 0.1
+    follower_look_ahead: float = 10.0
+    follower_gains: tuple[float, ...] = (0.1, 0.0)
+    leader: str = "paper"
 
     def __post_init__(self):
+        import math
+
+        for name in ("look_ahead", "look_ahead_time", "stanley_gain", "stanley_softening",
+                     "stanley_yaw_damping", "follower_look_ahead"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"controller.{name} must be finite and not negative, got {value}")
+        if self.look_ahead + self.look_ahead_time <= 0.0:
+            raise ValueError("controller.look_ahead or controller.look_ahead_time must be positive")
+        if len(self.follower_gains) != 2 or not all(math.isfinite(g) for g in self.follower_gains):
+            raise ValueError("controller.follower_gains needs two finite values [k_y, k_psi]")
+        if self.leader not in LEADER_LAWS:
+            raise ValueError(f"controller.leader must be one of {LEADER_LAWS}, got '{self.leader}'")
         if self.output not in OUTPUTS:
             raise ValueError(f"controller.output must be one of {OUTPUTS}, got '{self.output}'")
         if len(self.k_p) != 2 or len(self.k_d) != 2:

@@ -8,12 +8,18 @@ from controllers.base import Factory, LateralController
 from controllers.feedback_feedforward import FeedbackFeedforward
 from controllers.gains import ControllerGains
 from controllers.learn_from_predecessor import LearnFromPredecessor
+from controllers.look_ahead import LookAheadFollower
+from controllers.pure_pursuit import PurePursuit
+from controllers.stanley import Stanley
 from latcosim.channel import Information
 from latcosim.vehicle import BicycleParameters
 
 STRATEGIES: dict[str, Factory] = {
     "ff": FeedbackFeedforward,
     "lfp": LearnFromPredecessor,
+    "pure_pursuit": PurePursuit,
+    "stanley": Stanley,
+    "look_ahead": LookAheadFollower,
 }
 
 

@@ -167,8 +167,11 @@ class Sensor:
 
 @dataclass(frozen=True)
 class Information:
-    """What the information channels of a run are like, and their seed."""
+    """What the information channels of a run are like, and their seed; ``path`` is the
+    desired path (a :class:`latcosim.path.DesiredPath`) for laws that look ahead along it
+    (pure pursuit, Stanley), None where no law needs it."""
 
     v2v: ChannelConfig = ChannelConfig()
     sensing: SensingConfig = SensingConfig()
     seed: int = 42
+    path: object = None

@@ -35,6 +35,10 @@ def check(results: Path) -> dict:
     measured = pd.read_csv(results / "summary.csv")
     path = pd.read_csv(results / "path.csv")
     gains, vx = config.controller, config.platoon.speed
+    if gains.strategy not in ("ff", "lfp"):
+        raise LatcosimError(f"latcosim check compares ff and lfp runs with their linear model; "
+                            f"{results} ran '{gains.strategy}' (see latcosim analyze --strategy "
+                            f"{gains.strategy})")
     window = meta["window"]
     inside = (path["l"] >= window["start"]) & (path["l"] <= window["end"])
     l, kappa = path["l"].to_numpy()[inside], path["curvature"].to_numpy()[inside]

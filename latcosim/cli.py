@@ -37,7 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--net", type=Path, help="SUMO .net.xml (quick run without a config)")
     run.add_argument("--route", help='edges of the desired path, e.g. "E1 E2 E3"')
     run.add_argument("--lane", type=int, default=0, help="lane index on the route (default 0)")
-    run.add_argument("--strategy", help="control law: ff or lfp")
+    run.add_argument("--strategy", help="control law: ff, lfp, pure_pursuit, stanley or look_ahead")
     run.add_argument("--vehicles", type=int, help="platoon size, leader included")
     run.add_argument("--speed", type=float, help="platoon speed [m/s]")
     run.add_argument("--gap", type=float, help="spacing between vehicles' C.G.s [m] (default 20)")
@@ -58,6 +58,9 @@ def _parser() -> argparse.ArgumentParser:
     analyze.add_argument("config", nargs="?", type=Path, help="TOML config (default: Table I/II)")
     analyze.add_argument("--set", dest="overrides", action="append", default=[],
                          metavar="KEY=VALUE", help="override a config key")
+    analyze.add_argument("--strategy",
+                         help="control law: ff or lfp (the paper's four cases), pure_pursuit, "
+                              "stanley or look_ahead (default: the config's)")
     analyze.add_argument("--json", action="store_true", help="write the result as JSON to stdout")
     analyze.add_argument("--bode", type=Path, metavar="OUT.png", help="write the Bode magnitudes")
 
@@ -197,7 +200,21 @@ def _analyze(args) -> int:
 
     from latcosim.analysis import analyze, report
 
+    if args.strategy is not None:
+        args.overrides = [*args.overrides, f"controller.strategy={args.strategy!r}"]
     config = _theory_config(args)
+    strategy = config.controller.strategy
+    if strategy not in ("ff", "lfp"):
+        from latcosim.baselines_theory import analyze_baseline, report_baseline
+
+        if args.bode is not None:
+            raise LatcosimError(f"--bode draws the ff and lfp maps; drop it for '{strategy}'")
+        result = analyze_baseline(strategy, config.vehicle, config.platoon.speed,
+                                  config.controller, config.platoon.spacing,
+                                  config.platoon.vehicles)
+        print(json.dumps(result, indent=2, allow_nan=False) if args.json
+              else report_baseline(result))
+        return 0
     result = analyze(config.vehicle, config.platoon.speed, config.controller)
     if args.bode is not None:
         from latcosim.theory_plots import bode

@@ -74,7 +74,7 @@ class Group:
         seed = config.simulation.seed + 1000 * number
         self.controller = make_controller(config.controller, p, index == 1,
                                           config.platoon.spacing,
-                                          Information(config.v2v, config.sensing, seed))
+                                          Information(config.v2v, config.sensing, seed, path))
         self.recorder = recorder or Recorder(platoon.ids, labels={"platoon": platoon_numbers,
                                                                   "index": index})
         self.surroundings = Surroundings(config, platoon.ids, path)

@@ -90,7 +90,7 @@ def test_controller_gains_defaults_are_table_two():
 
 
 def test_make_controller():
-    assert set(STRATEGIES) == {"ff", "lfp"}
+    assert set(STRATEGIES) == {"ff", "lfp", "pure_pursuit", "stanley", "look_ahead"}
     assert isinstance(make_controller(ControllerGains(strategy="ff"), P, 3, 20.0),
                       FeedbackFeedforward)
     assert isinstance(make_controller(ControllerGains(strategy="lfp"), P, 3, 20.0),
