@@ -31,6 +31,13 @@ JUNCTION_STEP = 1.0
 JUNCTION_MARGIN = 5.0
 """Distance [m] before and after a junction within which poses are matched to the route."""
 
+WIDE_FRACTION = 0.5
+"""A vehicle whose C.G. is more than this fraction of a lane width off the desired path is
+matched to its own route wherever it is: its arc length on the path no longer tells where
+it is on SUMO's lanes (an FF follower cutting a hairpin 3 m inside reaches the lane's end
+8 m before its arc length reaches the junction), and a pose matched to the nearest lane
+there makes SUMO cut its route to that one edge, at whose end it leaves the simulation."""
+
 
 def junction_map(sim: Simulation, path: DesiredPath) -> np.ndarray:
     """Where the desired path crosses SUMO junctions: for ``l = 0, 1, 2, ... m`` (one lap
@@ -84,6 +91,7 @@ class Group:
         self.neighbours = self.watch or bool(config.cut_ins)
         self.previous: np.ndarray | None = None
         self.junctions: np.ndarray | None = None
+        self.wide: np.ndarray | bool = False
         self.max_time = config.simulation.max_time or (
             (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
 
@@ -93,8 +101,9 @@ class Group:
 
     def on_route(self) -> np.ndarray | bool:
         """Per vehicle: match its pose to its own route (near a junction, where a pose lies
-        on internal lanes of other connections too); elsewhere the pose is matched to the
-        nearest lane, which costs SUMO the same however long the vehicle has driven."""
+        on internal lanes of other connections too, and wherever it is far off the desired
+        path, :data:`WIDE_FRACTION`); elsewhere the pose is matched to the nearest lane,
+        which costs SUMO the same however long the vehicle has driven."""
         junctions = self.junctions
         if junctions is None:
             return True
@@ -102,7 +111,7 @@ class Group:
         k = np.floor(front / JUNCTION_STEP).astype(np.int64)
         k = np.mod(k, len(junctions)) if self.path.closed else \
             np.minimum(np.maximum(k, 0), len(junctions) - 1)
-        return junctions[k]
+        return junctions[k] | self.wide
 
     @property
     def ids(self) -> list[str]:
@@ -128,7 +137,9 @@ class Group:
             visible=self.surroundings.visible(sim, x, y))
         command = self.controller.steer(observation)
         steer = np.minimum(np.maximum(command.steer, -p.max_steer), p.max_steer)
-        platoon.off_road |= np.abs(track.e_lat) > self.config.simulation.off_road_distance
+        distance = np.abs(track.e_lat)
+        platoon.off_road |= distance > self.config.simulation.off_road_distance
+        self.wide = distance > WIDE_FRACTION * self.path.lane_width
         self.recorder.record(t, {
             "x": x, "y": y, "heading": psi, "speed": vx, "steer": steer, "l": track.l,
             "e_lat": track.e_lat, "e_heading": e_heading, "vy": vy, "r": r,

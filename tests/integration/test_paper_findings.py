@@ -32,6 +32,22 @@ def test_ff_norms_strictly_increase(paper_runs):
     assert result.meta["string_stable"] == {"e_lat": False, "e": False}
 
 
+@pytest.mark.parametrize("name", ["paper_lfp_12", "paper_ff_12"])
+def test_every_member_finishes(paper_runs, name):
+    """All 12 members stay in SUMO to the end, FF's off-road followers too (they cut the
+    hairpin metres inside, where SUMO would cut a pose matched to the nearest lane down to
+    one edge's route), and each has its norms over the whole window."""
+    result = paper_runs[name]
+    expected = [f"v{i}" for i in range(1, 13)]
+    assert result.complete
+    assert result.meta["left"] == []
+    assert "member_left" not in result.meta["events"]
+    assert sorted(result.summary["vehicle"], key=lambda v: int(v[1:])) == expected
+    counts = result.errors.groupby("vehicle")["l"].count()
+    assert sorted(counts.index, key=lambda v: int(v[1:])) == expected
+    assert counts.nunique() == 1
+
+
 def test_leaders_identical_across_strategies(paper_runs):
     """The leader's law is the same in FF and LFP: its errors must agree (an independent check
     that the strategies differ only in the followers)."""
