@@ -1,5 +1,5 @@
-"""Command line: ``latcosim run``, ``plot``, ``analyze``, ``design``, ``check``, ``sweep``
-and ``bench``.
+"""Command line: ``latcosim run``, ``plot``, ``analyze``, ``design``, ``check``, ``config``,
+``sweep`` and ``bench``.
 
 Errors in the user's input print one line and exit with status 2; an interrupted run keeps
 what it recorded (``meta.json`` says ``"complete": false``) and exits with status 130.
@@ -18,26 +18,59 @@ EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (the usage text stays behind ``--help``)."""
+    """argparse with one-line errors (the usage text stays behind ``--help``) and an epilog
+    computed only when the help is shown (``lazy_epilog``)."""
+
+    lazy_epilog = None
 
     def error(self, message: str):
         self.exit(EXIT_USAGE, f"latcosim: error: {message} (see {self.prog} --help)\n")
 
+    def format_help(self) -> str:
+        if self.lazy_epilog is not None:
+            self.epilog = self.lazy_epilog()
+        return super().format_help()
+
+
+def _bench_cases() -> str:
+    from latcosim.bench import cases
+
+    suite = cases()
+    width = max(len(c.name) for c in suite)
+    return "cases (--case NAME):\n" + "\n".join(
+        f"  {c.name:<{width}}  {c.description}" for c in suite)
+
+
+FORMATS = ("png", "pdf", "svg")
+"""Figure file formats of ``latcosim plot --format``."""
+
 
 def _parser() -> argparse.ArgumentParser:
+    from controllers.registry import STRATEGIES
+
+    raw = argparse.RawDescriptionHelpFormatter
     parser = _Parser(
         prog="latcosim",
-        description="SUMO co-simulation of platoon lateral control and lateral string stability.",
+        description="SUMO co-simulation of platoon lateral control and lateral string "
+                    "stability. Bad input prints one line and exits with status 2.",
+        epilog="config keys: docs/config.md (latcosim config prints a resolved config)",
     )
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
+                                     metavar="COMMAND")
     run = commands.add_parser(
         "run", help="run a co-simulation",
-        description="Run from a config file, or without one from --net/--route/--strategy.")
+        description="Run a co-simulation from a config file (keys: docs/config.md), or "
+                    "without one from --net/--route/--strategy/--vehicles/--speed. Writes "
+                    "the results folder (errors.csv, trajectory.csv, path.csv, summary.csv, "
+                    "events.csv, meta.json, config.toml) and prints the L2 norms and the "
+                    "verdict. Exit status 0; 2 for bad input or an incomplete run; 130 on "
+                    "Ctrl-C (what was recorded is kept).")
     run.add_argument("config", nargs="?", type=Path, help="TOML config file")
     run.add_argument("--net", type=Path, help="SUMO .net.xml (quick run without a config)")
     run.add_argument("--route", help='edges of the desired path, e.g. "E1 E2 E3"')
     run.add_argument("--lane", type=int, default=0, help="lane index on the route (default 0)")
-    run.add_argument("--strategy", help="control law: ff, lfp, pure_pursuit, stanley or look_ahead")
+    run.add_argument("--strategy", choices=tuple(STRATEGIES),
+                     help=f"control law: {', '.join(STRATEGIES)}")
     run.add_argument("--vehicles", type=int, help="platoon size, leader included")
     run.add_argument("--speed", type=float, help="platoon speed [m/s]")
     run.add_argument("--gap", type=float, help="spacing between vehicles' C.G.s [m] (default 20)")
@@ -49,12 +82,24 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--sumocfg", type=Path,
                      help="a SUMO scenario (.sumocfg) to run around the platoon (quick run)")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no table")
-    plot = commands.add_parser("plot", help="write the figures of a results folder")
-    plot.add_argument("results", type=Path, help="results folder of a run")
+    plot = commands.add_parser(
+        "plot", help="write the figures of a results folder",
+        description="Draw a run's figures: travelled paths with zooms where the errors are "
+                    "largest, e_lat and e_heading along the path, and the L2 norms per "
+                    "vehicle with the verdicts (one set per platoon); for a sweep folder, "
+                    "the verdict maps.")
+    plot.add_argument("results", type=Path, help="results folder of a run (or of a sweep)")
     plot.add_argument("--out", type=Path, help="figure folder (default RESULTS/figures)")
+    plot.add_argument("--format", choices=FORMATS, default="png",
+                      help="file format of the figures (default png)")
 
     analyze = commands.add_parser(
-        "analyze", help="closed loop, k_ff and the four string-stability cases of a config")
+        "analyze", help="closed loop, k_ff and the four string-stability cases of a config",
+        description="The paper's Section III for a config's vehicle, speed and gains (no "
+                    "SUMO): closed-loop poles, k_ff, and for ff/lfp x e_lat/e the "
+                    "predecessor-to-follower relation, its Hinf norm (certified by the "
+                    "Hamiltonian method; unbounded where it has no finite norm), the peak "
+                    "frequency and the verdict.")
     analyze.add_argument("config", nargs="?", type=Path, help="TOML config (default: Table I/II)")
     analyze.add_argument("--set", dest="overrides", action="append", default=[],
                          metavar="KEY=VALUE", help="override a config key")
@@ -65,7 +110,10 @@ def _parser() -> argparse.ArgumentParser:
     analyze.add_argument("--bode", type=Path, metavar="OUT.png", help="write the Bode magnitudes")
 
     design = commands.add_parser(
-        "design", help="LFP learning-gain map and speed sweep (Hinf of the lateral map)")
+        "design", help="LFP learning-gain map and speed sweep (Hinf of the lateral map)",
+        description="Map the LFP lateral map |1 + G (K_LP + K_LD s)| over a grid of learning "
+                    "gains (string stable or not, peak, attenuation) and, with --speeds, the "
+                    "configured and the best gains over speed; writes CSV and PNG.")
     design.add_argument("config", nargs="?", type=Path, help="TOML config (default: Table I/II)")
     design.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override a config key")
@@ -76,8 +124,24 @@ def _parser() -> argparse.ArgumentParser:
                         help="output folder (default results/design)")
 
     check = commands.add_parser(
-        "check", help="compare a results folder with the theory and the linear model")
+        "check", help="compare a results folder with the theory and the linear model",
+        description="Compare a run with the theory: its measured L2 ratios against the Hinf "
+                    "bound of its strategy/output (none for an unbounded relation such as "
+                    "ff/e_lat), and its L2 norms against the linear arc-length platoon model "
+                    "driven by the same curvature (followers of members that left re-linked "
+                    "as in the run). Writes theory_check.csv and theory_check.json into the "
+                    "folder.")
     check.add_argument("results", type=Path, help="results folder of a run")
+
+    config = commands.add_parser(
+        "config", help="print a resolved config (TOML), defaults included",
+        description="Load a config file with its --set overrides, check it as run does "
+                    "(unknown keys, types, ranges: one line, exit status 2) and print it "
+                    "resolved: every key with its value or default, paths absolute. Without "
+                    "CONFIG, the defaults. Every key is described in docs/config.md.")
+    config.add_argument("config", nargs="?", type=Path, help="TOML config file")
+    config.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a config key")
 
     sweep = commands.add_parser(
         "sweep", help="run every point of a sweep file (resumable; here or on Dask)",
@@ -95,15 +159,19 @@ def _parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser(
         "bench", help="time latcosim's step against plain SUMO's (the floor)",
-        description="Each case and its floor run in fresh processes; prints a table and "
-                    "writes JSON.")
+        formatter_class=raw,
+        description="Time latcosim's whole step against the floor (plain libsumo stepping\n"
+                    "the same scenario with the same reads and pose writes). Each case and\n"
+                    "its floor run in fresh processes; prints microseconds per step, the\n"
+                    "ratio, the real-time factor and peak memory, and writes JSON.")
+    bench.lazy_epilog = _bench_cases
     bench.add_argument("--quick", action="store_true",
                        help="short runs of the 12- and 200-vehicle cases (about two minutes)")
     bench.add_argument("--json", dest="json_file", type=Path, metavar="FILE",
                        default=Path("benchmarks/results/bench.json"),
                        help="where the figures go (default benchmarks/results/bench.json)")
     bench.add_argument("--case", dest="cases", action="append", metavar="NAME",
-                       help="run only this case (repeatable)")
+                       help="run only this case (repeatable; the cases are listed below)")
     return parser
 
 
@@ -179,7 +247,7 @@ def _plot(args) -> int:
             print(path)
         return 0
     try:
-        written = plot_results(args.results, args.out)
+        written = plot_results(args.results, args.out, file_format=args.format)
     except (FileNotFoundError, ValueError) as exc:
         raise LatcosimError(str(exc)) from None
     for path in written:
@@ -291,6 +359,16 @@ def _check(args) -> int:
     return 0
 
 
+def _config(args) -> int:
+    import tomli_w
+
+    from latcosim import config as configuration
+
+    config = _theory_config(args)
+    print(tomli_w.dumps(configuration.to_dict(config)), end="")
+    return 0
+
+
 def _sweep(args) -> int:
     from latcosim.sweep import run_sweep
 
@@ -322,7 +400,7 @@ def _bench(args) -> int:
 
 
 COMMANDS = {"run": _run, "plot": _plot, "analyze": _analyze, "design": _design, "check": _check,
-            "sweep": _sweep, "bench": _bench}
+            "config": _config, "sweep": _sweep, "bench": _bench}
 
 
 def main(argv: list[str] | None = None) -> int:

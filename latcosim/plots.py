@@ -18,8 +18,13 @@ import pandas as pd
 __all__ = ["plot_results"]
 
 DPI = 150  # Resolution of the written PNGs [dots per inch]
-ZOOM_HALF_WIDTH = 15.0  # Half width of the zoom window around the largest |e_lat| [m]
-CMAP = "viridis"  # Sequential colormap over the vehicle index
+ZOOM_MARGIN = 1.6  # Zoom half width = this x the largest |e_lat| there [-]
+ZOOM_MIN_HALF_WIDTH = 0.05  # ... but at least this [m]
+PALETTE = "tab10"  # Qualitative colours, cycled with LINE_STYLES beyond ten vehicles
+LINE_STYLES = ("-", "--", "-.", ":")
+FORMATS = ("png", "pdf", "svg")  # File formats of the figures
+OUTPUT_NAMES = {"e_lat": "y = e_lat", "e": "y = e = (e_lat, e_heading)"}
+"""The outputs of the string-stability verdicts, named in full."""
 
 _REQUIRED = ("path.csv", "trajectory.csv", "errors.csv", "summary.csv")
 
@@ -60,19 +65,27 @@ def _title(base: str, meta: dict[str, Any], output: str | None = "e_lat") -> str
     parts = [base]
     strategy, verdict = _strategy(meta), _verdict(meta, output) if output else None
     parts += [strategy] if strategy else []
-    parts += [f"{output}: {verdict}"] if verdict else []
+    parts += [f"{OUTPUT_NAMES.get(output, output)}: {verdict}"] if verdict else []
     if meta.get("complete") is False:
         parts.append("incomplete run")
     return " | ".join(parts)
 
 
 def _colors(indices: np.ndarray) -> dict[int, Any]:
-    """Map each vehicle index to a colour of the sequential colormap."""
+    """Map each vehicle index to a colour of the qualitative palette (in platoon order)."""
+    return {i: style["color"] for i, style in _styles(indices).items()}
+
+
+def _styles(indices) -> dict[int, dict[str, Any]]:
+    """Colour and line style of each vehicle index: ten colours, then the next line style,
+    so neighbours differ in colour and 40 vehicles stay distinct."""
     import matplotlib
 
-    cmap = matplotlib.colormaps[CMAP]
-    n = len(indices)
-    return {int(i): cmap(k / max(n - 1, 1) * 0.9) for k, i in enumerate(sorted(indices))}
+    cmap = matplotlib.colormaps[PALETTE]
+    out = {}
+    for k, i in enumerate(sorted(int(v) for v in indices)):
+        out[i] = {"color": cmap(k % 10), "linestyle": LINE_STYLES[(k // 10) % len(LINE_STYLES)]}
+    return out
 
 
 def _by_vehicle(df: pd.DataFrame):
@@ -81,42 +94,63 @@ def _by_vehicle(df: pd.DataFrame):
         yield int(index), rows
 
 
-def _largest_error_point(trajectory: pd.DataFrame, errors: pd.DataFrame,
-                         index: int) -> tuple[float, float, float]:
-    """Position ``(x, y)`` [m] and value ``e_lat`` [m] of the largest |e_lat| of a vehicle.
+def _path_point(path: pd.DataFrame, l: float, meta: dict[str, Any]) -> tuple[float, float]:
+    """Point ``(x, y)`` [m] of the desired path at arc length ``l`` [m] (a circuit's arc
+    length wraps around its lap)."""
+    lap = float(path["l"].iloc[-1])
+    closed = (meta.get("path") or {}).get("closed")
+    if closed and lap > 0.0:
+        length = float((meta.get("path") or {}).get("length") or lap)
+        l = l % length
+    return float(np.interp(l, path["l"], path["x"])), float(np.interp(l, path["l"], path["y"]))
 
-    Searched in the L2 window of ``errors`` and located in ``trajectory`` by the nearest time
-    ``t`` [s]; falls back to the ``e_lat`` column of ``trajectory`` when that is not possible.
-    """
-    rows = trajectory[trajectory["index"] == index]
-    window = errors[errors["index"] == index]
-    if {"t", "e_lat"} <= set(window) and {"t"} <= set(rows) and window["e_lat"].notna().any():
-        peak = window.loc[window["e_lat"].abs().idxmax()]
-        at = rows.loc[(rows["t"] - float(peak["t"])).abs().idxmin()]
-        return float(at["x"]), float(at["y"]), float(peak["e_lat"])
-    if "e_lat" in rows and rows["e_lat"].notna().any():
-        at = rows.loc[rows["e_lat"].abs().idxmax()]
-        return float(at["x"]), float(at["y"]), float(at["e_lat"])
-    return float(rows["x"].iloc[0]), float(rows["y"].iloc[0]), float("nan")
+
+def _zoom_targets(errors: pd.DataFrame, meta: dict[str, Any]) -> list[dict[str, Any]]:
+    """Where to zoom: the largest |e_lat| of the followers (FF, whose errors grow down the
+    platoon) or of any vehicle, and the leader's largest when it is elsewhere (every
+    follower passes there: the paper's Fig. 6 inset). Each target has the vehicle
+    ``index``, arc length ``l`` [m], value ``e_lat`` [m] and the zoom ``half`` width [m],
+    sized to the largest |e_lat| of any vehicle within a few metres of that arc length."""
+    valid = errors.dropna(subset=["e_lat"])
+    if valid.empty:
+        return []
+    leader = int(valid["index"].min())
+    followers = valid[valid["index"] > leader]
+    pool = followers if _strategy(meta) == "FF" and len(followers) else valid
+    targets = []
+    for rows, why in ((pool, "largest"), (valid[valid["index"] == leader], "leader")):
+        peak = rows.iloc[int(np.argmax(rows["e_lat"].abs().to_numpy()))]
+        l = float(peak["l"])
+        near = valid[(valid["l"] - l).abs() <= 5.0]["e_lat"].abs().max()
+        half = max(ZOOM_MARGIN * float(near), ZOOM_MIN_HALF_WIDTH)
+        if targets and abs(targets[0]["l"] - l) < 2.0 * targets[0]["half"] + 5.0:
+            continue                             # the same place: one zoom is enough
+        targets.append({"index": int(peak["index"]), "l": l, "e_lat": float(peak["e_lat"]),
+                        "half": half, "why": why})
+    return targets
 
 
 def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFrame,
                meta: dict[str, Any], out: Path) -> Path:
-    """Travelled paths in X-Y with a zoom around the leader's largest lateral error (Fig. 6).
+    """Travelled paths in X-Y, with zooms where the errors are largest (Fig. 6).
+
+    The first zoom is at the largest |e_lat| of the followers (FF) or of any vehicle
+    (LFP), the second, where it is elsewhere, at the leader's largest; each is sized to the
+    errors there (a 1 cm error gets a window of a few centimetres), centred on the desired
+    path, and marked on the overview.
 
     Parameters
     ----------
     path : pandas.DataFrame
-        Desired path, columns ``x``, ``y`` [m].
+        Desired path, columns ``l``, ``x``, ``y`` [m].
     trajectory : pandas.DataFrame
         Time log, columns ``index``, ``t`` [s], ``x``, ``y`` [m] (C.G. position).
     errors : pandas.DataFrame
-        Errors on the arc-length grid (L2 window), columns ``index``, ``t`` [s], ``e_lat`` [m];
-        the zoom is centred on the largest |e_lat| of the last vehicle there.
+        Errors on the arc-length grid (L2 window), columns ``index``, ``l`` [m], ``e_lat`` [m].
     meta : dict
         Contents of ``meta.json`` (possibly empty).
     out : pathlib.Path
-        PNG file to write.
+        Figure file to write (its suffix gives the format).
 
     Returns
     -------
@@ -124,29 +158,39 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
         The written file.
     """
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
-    colors = _colors(trajectory["index"].unique())
-    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(13, 6))
-    for a in (ax, zoom):
+    styles = _styles(trajectory["index"].unique())
+    targets = _zoom_targets(errors, meta)
+    fig, axes = plt.subplots(1, 1 + len(targets), figsize=(6.5 * (1 + len(targets)), 6.5),
+                             squeeze=False)
+    axes = axes[0]
+    for a in axes:
         for index, rows in _by_vehicle(trajectory):
-            a.plot(rows["x"], rows["y"], color=colors[index], lw=1.2, label=f"vehicle {index}")
-        a.plot(path["x"], path["y"], "k--", lw=1.0, label="desired path")
+            a.plot(rows["x"], rows["y"], lw=1.2, label=f"vehicle {index}", **styles[index])
+        a.plot(path["x"], path["y"], color="k", ls=(0, (1, 1)), lw=1.0, label="desired path")
         a.set_xlabel("X [m]")
         a.set_ylabel("Y [m]")
-        a.set_aspect("equal", adjustable="datalim")
         a.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title(_title("Travelled paths", meta))
-
-    # Zoom where the leader's error is largest: every follower passes there, so the zoom shows
-    # how the error changes along the platoon (the paper's Fig. 6 inset).
-    leader = int(trajectory["index"].min())
-    x0, y0, e_max = _largest_error_point(trajectory, errors, leader)
-    zoom.set_aspect("equal", adjustable="box")
-    zoom.set_xlim(x0 - ZOOM_HALF_WIDTH, x0 + ZOOM_HALF_WIDTH)
-    zoom.set_ylim(y0 - ZOOM_HALF_WIDTH, y0 + ZOOM_HALF_WIDTH)
-    zoom.plot([x0], [y0], "rx", ms=8)
-    zoom.set_title(f"Zoom at the largest |e_lat| of vehicle {leader} ({e_max:+.3f} m)")
+    overview = axes[0]
+    overview.set_aspect("equal", adjustable="datalim")
+    overview.legend(loc="best", fontsize=7, ncol=2 if len(styles) > 8 else 1)
+    overview.set_title(_title("Travelled paths", meta))
+    for k, (zoom, target) in enumerate(zip(axes[1:], targets), start=1):
+        x0, y0 = _path_point(path, target["l"], meta)
+        half = target["half"]
+        zoom.set_aspect("equal", adjustable="box")
+        zoom.set_xlim(x0 - half, x0 + half)
+        zoom.set_ylim(y0 - half, y0 + half)
+        marker = max(half, 2.0)
+        overview.add_patch(Rectangle((x0 - marker, y0 - marker), 2 * marker, 2 * marker,
+                                     fill=False, color="red", lw=1.0))
+        overview.annotate(str(k), (x0 + marker, y0 + marker), color="red", fontsize=9)
+        who = ("followers" if target["why"] == "largest" and _strategy(meta) == "FF" else
+               "any vehicle" if target["why"] == "largest" else "the leader")
+        zoom.set_title(f"zoom {k}: largest |e_lat| of {who}: vehicle {target['index']}, "
+                       f"{target['e_lat']:+.3g} m at l = {target['l']:.1f} m\n"
+                       f"window {2 * half:.3g} m wide", fontsize=9)
     return _save(fig, out)
 
 
@@ -174,15 +218,16 @@ def plot_error(errors: pd.DataFrame, column: str, label: str, meta: dict[str, An
     """
     import matplotlib.pyplot as plt
 
-    colors = _colors(errors["index"].unique())
+    styles = _styles(errors["index"].unique())
     fig, ax = plt.subplots(figsize=(11, 4.5))
     for index, rows in _by_vehicle(errors):
         rows = rows.sort_values("l")
-        ax.plot(rows["l"], rows[column], color=colors[index], lw=1.0, label=f"vehicle {index}")
+        ax.plot(rows["l"], rows[column], lw=1.0, label=f"vehicle {index}", **styles[index])
     ax.set_xlabel("arc length l [m]")
     ax.set_ylabel(label)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              ncol=2 if len(styles) > 14 else 1)
     output = "e_lat" if column == "e_lat" else "e"
     ax.set_title(_title(f"{column} along the path", meta, output))
     return _save(fig, out)
@@ -214,21 +259,28 @@ def plot_l2_norms(summary: pd.DataFrame, meta: dict[str, Any], out: Path) -> Pat
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     panels = (("l2_e_lat", "e_lat", "||e_lat||_L2 over l [m^1.5]"),
               ("l2_e", "e", "||e||_L2 over l, e = (e_lat [m], e_heading [rad])"))
+    # bars in the vehicles' colours, the ratio to the predecessor above each follower
     for ax, (column, output, label) in zip(axes, panels):
         ax.bar(index, summary[column], color=[colors[i] for i in index])
         ax.set_xticks(index)
         ax.set_xlabel("vehicle index [-]")
         ax.set_ylabel(label)
         ax.grid(True, axis="y", alpha=0.3)
+        ratio = "ratio_" + output
+        if ratio in summary:
+            for i, height, value in zip(index, summary[column], summary[ratio]):
+                if np.isfinite(value):
+                    ax.annotate(f"{value:.2f}", (i, height), ha="center", va="bottom",
+                                fontsize=7, color="red" if value >= 1.0 else "black")
         verdict = _verdict(meta, output) or "verdict unknown"
-        ax.set_title(f"y = {output}: {verdict}")
+        ax.set_title(f"{OUTPUT_NAMES[output]}: {verdict} (ratios above the bars)", fontsize=10)
     strategy = _strategy(meta)
     fig.suptitle("L2 norms per vehicle" + (f" | {strategy}" if strategy else ""))
     return _save(fig, out)
 
 
 def _save(fig: Any, out: Path) -> Path:
-    """Write ``fig`` to ``out`` as PNG and close it."""
+    """Write ``fig`` to ``out`` (format from its suffix: png, pdf or svg) and close it."""
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
@@ -237,8 +289,9 @@ def _save(fig: Any, out: Path) -> Path:
     return out
 
 
-def plot_results(results_dir: Path, out_dir: Path | None = None) -> list[Path]:
-    """Draw the figures of a results folder as PNG files.
+def plot_results(results_dir: Path, out_dir: Path | None = None,
+                 file_format: str = "png") -> list[Path]:
+    """Draw the figures of a results folder as PNG, PDF or SVG files.
 
     Parameters
     ----------
@@ -246,7 +299,9 @@ def plot_results(results_dir: Path, out_dir: Path | None = None) -> list[Path]:
         Folder with ``path.csv``, ``trajectory.csv``, ``errors.csv``, ``summary.csv`` and,
         optionally, ``meta.json``.
     out_dir : pathlib.Path, optional
-        Folder for the PNGs; ``results_dir / "figures"`` by default. Created if needed.
+        Folder for the figures; ``results_dir / "figures"`` by default. Created if needed.
+    file_format : str
+        ``"png"``, ``"pdf"`` or ``"svg"``.
 
     Returns
     -------
@@ -262,6 +317,8 @@ def plot_results(results_dir: Path, out_dir: Path | None = None) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
+    if file_format not in FORMATS:
+        raise ValueError(f"figure format '{file_format}' is not one of {', '.join(FORMATS)}")
     results_dir = Path(results_dir)
     if not results_dir.is_dir():
         raise FileNotFoundError(f"results folder {results_dir} does not exist")
@@ -270,11 +327,12 @@ def plot_results(results_dir: Path, out_dir: Path | None = None) -> list[Path]:
     out_dir = Path(out_dir) if out_dir is not None else results_dir / "figures"
     out_dir.mkdir(parents=True, exist_ok=True)
     if "platoon" in summary and summary["platoon"].nunique() > 1:
-        return _plot_platoons(path, trajectory, errors, summary, meta, out_dir)
-    return _plot_tables(path, trajectory, errors, summary, meta, out_dir)
+        return _plot_platoons(path, trajectory, errors, summary, meta, out_dir, file_format)
+    return _plot_tables(path, trajectory, errors, summary, meta, out_dir, file_format)
 
 
-def _plot_platoons(path, trajectory, errors, summary, meta, out_dir: Path) -> list[Path]:
+def _plot_platoons(path, trajectory, errors, summary, meta, out_dir: Path,
+                   file_format: str = "png") -> list[Path]:
     """One set of figures per platoon of a run with several, in ``platoon_<k>/``."""
     written = []
     info = {p["platoon"]: p for p in meta.get("platoons", [])}
@@ -289,16 +347,18 @@ def _plot_platoons(path, trajectory, errors, summary, meta, out_dir: Path) -> li
         folder.mkdir(parents=True, exist_ok=True)
         written += _plot_tables(own_path, trajectory[trajectory["platoon"] == number],
                                 errors[errors["platoon"] == number],
-                                summary[summary["platoon"] == number], part_meta, folder)
+                                summary[summary["platoon"] == number], part_meta, folder,
+                                file_format)
     return written
 
 
-def _plot_tables(path, trajectory, errors, summary, meta, out_dir: Path) -> list[Path]:
+def _plot_tables(path, trajectory, errors, summary, meta, out_dir: Path,
+                 file_format: str = "png") -> list[Path]:
     return [
-        plot_paths(path, trajectory, errors, meta, out_dir / "paths.png"),
+        plot_paths(path, trajectory, errors, meta, out_dir / f"paths.{file_format}"),
         plot_error(errors, "e_lat", "lateral error e_lat [m]", meta,
-                   out_dir / "lateral_error.png"),
+                   out_dir / f"lateral_error.{file_format}"),
         plot_error(errors, "e_heading", "heading error e_heading [rad]", meta,
-                   out_dir / "heading_error.png"),
-        plot_l2_norms(summary, meta, out_dir / "l2_norms.png"),
+                   out_dir / f"heading_error.{file_format}"),
+        plot_l2_norms(summary, meta, out_dir / f"l2_norms.{file_format}"),
     ]

@@ -108,3 +108,51 @@ def test_plot_results_of_several_platoons_draws_each_one(tmp_path: Path) -> None
     assert sorted({p.parent.name for p in written}) == ["platoon_1", "platoon_2"]
     assert len(written) == 2 * len(FIGURES)
     assert all(p.read_bytes()[:8] == PNG_MAGIC for p in written)
+
+
+@pytest.mark.parametrize(("file_format", "magic"), [("pdf", b"%PDF"), ("svg", b"<?xml")])
+def test_plot_results_other_formats(tmp_path: Path, file_format: str, magic: bytes) -> None:
+    results = _write_results(tmp_path / "run", 0.7, "lfp")
+    written = plot_results(results, file_format=file_format)
+    assert [p.suffix for p in written] == [f".{file_format}"] * 4
+    assert all(p.read_bytes()[:len(magic)] == magic for p in written)
+    with pytest.raises(ValueError, match="png, pdf, svg"):
+        plot_results(results, file_format="jpg")
+
+
+@pytest.mark.parametrize(("growth", "strategy", "vehicle"), [(1.4, "ff", 3), (0.7, "lfp", 1)])
+@pytest.mark.parametrize("amplitude", [1.0, 0.01])
+def test_zoom_follows_the_largest_error_sized_to_it(growth, strategy, vehicle, amplitude):
+    from latcosim.plots import ZOOM_MARGIN, _zoom_targets
+
+    l = np.linspace(0.0, 300.0, 3001)
+    rows = []
+    for index in (1, 2, 3):
+        bump = amplitude * growth ** (index - 1) * np.exp(-((l - 100.0 * index) / 5.0) ** 2)
+        rows.append(pd.DataFrame({"index": index, "l": l, "e_lat": bump}))
+    errors = pd.concat(rows)
+    meta = {"config": {"controller": {"strategy": strategy}}}
+    first = _zoom_targets(errors, meta)[0]
+    assert first["index"] == vehicle and first["l"] == pytest.approx(100.0 * vehicle, abs=0.1)
+    peak = amplitude * growth ** (vehicle - 1)
+    assert first["half"] == pytest.approx(max(ZOOM_MARGIN * peak, 0.05), rel=1e-3)
+    targets = _zoom_targets(errors, meta)
+    if vehicle != 1:           # the leader's largest error is elsewhere: a second zoom
+        assert [t["index"] for t in targets] == [vehicle, 1]
+
+
+def test_styles_stay_distinct_for_many_vehicles() -> None:
+    from latcosim.plots import _styles
+
+    styles = _styles(np.arange(1, 41))
+    pairs = {(s["color"], s["linestyle"]) for s in styles.values()}
+    assert len(pairs) == 40
+    assert all(styles[i]["color"] != styles[i + 1]["color"] for i in range(1, 40))
+
+
+def test_titles_name_the_output_in_full() -> None:
+    from latcosim.plots import _title
+
+    meta = {"string_stable": {"e_lat": True, "e": False}}
+    assert "y = e = (e_lat, e_heading): not string stable" in _title("x", meta, "e")
+    assert "y = e_lat: string stable" in _title("x", meta, "e_lat")
