@@ -12,7 +12,6 @@ the checks accept). Regenerate with::
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 import sys
 import typing
@@ -261,17 +260,17 @@ def render() -> str:
         "",
         "<!-- Generated from the config dataclasses by `" + REGENERATE + "`; do not edit. -->",
         "",
-        "Every key a run config (TOML) can hold. Relative paths resolve against the config "
+        ("Every key a run config (TOML) can hold. Relative paths resolve against the config "
         "file's folder; `sumo:` paths against the installed SUMO. Any key can be overridden "
         "on the command line with `--set section.key=value` (a TOML value), and "
         "`latcosim config CONFIG [--set ...]` prints the resolved config. An unknown key, a "
-        "value of the wrong type or out of range is one line naming it, exit status 2.",
+        "value of the wrong type or out of range is one line naming it, exit status 2."),
         "",
-        "*Range* is what the checks accept with every other key at its default, probed on "
+        ("*Range* is what the checks accept with every other key at its default, probed on "
         "the dataclasses' own checks; constraints between keys (e.g. `platoon.ids` must list "
         "`platoon.vehicles` ids) are in the docstrings of `latcosim/config.py`. "
         "`[scenario]` is an alias of `[road]`. A `[[name]]` section is an array of tables "
-        "(give it any number of times); a `key[]` row is a key of each table of a list.",
+        "(give it any number of times); a `key[]` row is a key of each table of a list."),
         "",
     ]
     for heading, summary, table in sections():
