@@ -51,7 +51,8 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
         "path": {"closed": path.closed, "length": path.length,
                  "min_abs_radius": float(1.0 / np.max(np.abs(path.curve.curvature))),
                  "curvature_range": [float(path.curve.curvature.min()),
-                                     float(path.curve.curvature.max())]},
+                                     float(path.curve.curvature.max())],
+                 **(path.report.to_dict() if path.report is not None else {})},
         "initial_conditions": {
             "l0": [float(v) for g in groups for v in g.plan.l0],
             "description": "C.G.s on the desired path, heading along it, vy = r = 0, "

@@ -56,10 +56,13 @@ class RoadConfig:
     sumocfg : str
         Optional SUMO configuration (``.sumocfg``): its network, demand and options run
         untouched around the platoon; ``net`` defaults to its network.
-    smoothing_length : float
-        Length scale [m] over which lane-shape kinks are smoothed: 1 m suits finely drawn
-        networks (the test track), 2-3 m OSM city streets, 3-5 m race tracks and 10 m
-        motorways, whose OSM shape points are far apart and slightly wiggly.
+    smoothing_length : float or None
+        Length scale [m] over which lane-shape kinks are smoothed. Left out (the default),
+        it adapts along the path to the drawn network (:mod:`latcosim.curvature`): as long
+        as the path stays within 0.15 m of the drawn lane centre, 1 .. 43 m. A value fixes
+        it (1 m is what the paper's test track is drawn for). Either way, where the lanes
+        are drawn tighter than the vehicle can steer (``vehicle.max_steer``), the path
+        rounds them.
     """
 
     net: str = ""
@@ -70,11 +73,12 @@ class RoadConfig:
     polyline: str = ""
     allow_crossing: bool = False
     sumocfg: str = ""
-    smoothing_length: float = 1.0
+    smoothing_length: float | None = None
 
     def __post_init__(self):
-        if not self.smoothing_length > 0.0:
-            raise ValueError("road.smoothing_length must be positive [m]")
+        if self.smoothing_length is not None and not 0.0 < self.smoothing_length <= 200.0:
+            raise ValueError("road.smoothing_length must be in (0, 200] m (leave it out to "
+                             "adapt it to the network)")
 
 
 CAR_FOLLOWING = ("Krauss", "IDM", "ACC", "CACC")

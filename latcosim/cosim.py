@@ -32,6 +32,7 @@ import numpy as np
 
 from latcosim.assembly import assemble
 from latcosim.config import Config
+from latcosim.curvature import drivable_curve, max_curvature
 from latcosim.exceptions import LatcosimError
 from latcosim.fleet import group_configs, labels, platoon_count, vehicle_ids
 from latcosim.formation import (
@@ -52,19 +53,27 @@ from latcosim.surroundings import add_traffic
 
 
 def build_path(config: Config) -> DesiredPath:
-    """The desired path of ``config.road`` (reads the network)."""
+    """The desired path of ``config.road`` (reads the network): drivable by the vehicle
+    (:func:`latcosim.curvature.drivable_curve`), with its :class:`PathReport` as
+    ``path.report`` and its offset from the drawn lane centre as ``path.lane_offset``."""
     road = config.road
     net = read_network(road.net)
     polyline = route_polyline(net, list(road.route), road.lane, list(road.lane_changes),
                               vehicle_class=config.simulation.vehicle_class)
     if road.polyline:
         x, y, closed = read_polyline(road.polyline, road.allow_crossing)
-        path = DesiredPath.from_polyline(x, y, closed, smoothing_length=road.smoothing_length)
     else:
-        path = DesiredPath.from_polyline(polyline.x, polyline.y, polyline.closed,
-                                         smoothing_length=road.smoothing_length)
-    path.lane_width = float(np.median([lane.getWidth() for e in road.route
-                                       for lane in net.getEdge(e).getLanes()]))
+        x, y, closed = polyline.x, polyline.y, polyline.closed
+    lane_width = float(np.median([lane.getWidth() for e in road.route
+                                  for lane in net.getEdge(e).getLanes()]))
+    kappa_max = max_curvature(config.vehicle.max_steer, config.vehicle.wheelbase)
+    curve, offset, report = drivable_curve(x, y, closed, kappa_max=kappa_max,
+                                           lane_width=lane_width,
+                                           smoothing_length=road.smoothing_length)
+    path = DesiredPath(curve, closed)
+    path.lane_width = lane_width
+    path.lane_offset = offset
+    path.report = report
     return path
 
 

@@ -98,25 +98,117 @@ def smooth_curve(
     smoothing_length : float
         Length scale of the smoothing [m].
     """
+    chord = resample_for_fit(x, y, closed)
+    spline = fit_spline(chord, smoothing_length)
+    return sample_spline(spline, chord, spacing)
+
+
+FIT_SPACING = 0.5
+"""Chord-length spacing h [m] of the resampled polyline a smoothing spline is fitted to."""
+
+
+@dataclass(frozen=True)
+class Chord:
+    """A polyline resampled every :data:`FIT_SPACING` in chord length, ready for fitting.
+
+    Attributes
+    ----------
+    s : ndarray
+        Chord length of the samples [m], 0 .. ``total``.
+    x, y : ndarray
+        The samples [m] (on a loop the last one repeats the first).
+    closed : bool
+        The polyline is a loop.
+    """
+
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    closed: bool
+
+    @property
+    def total(self) -> float:
+        """Chord length of the whole polyline [m]."""
+        return float(self.s[-1])
+
+
+def resample_for_fit(x: np.ndarray, y: np.ndarray, closed: bool) -> Chord:
+    """Drop duplicate points, close a loop and resample every :data:`FIT_SPACING` metres."""
     x, y = drop_duplicate_points(np.asarray(x, float), np.asarray(y, float))
     if len(x) < 2:
         raise ValueError("a curve needs at least two distinct points")
-    h = 0.5
     if closed and np.hypot(x[-1] - x[0], y[-1] - y[0]) > 1e-3:
         x, y = np.append(x, x[0]), np.append(y, y[0])
-    s, xs, ys = resample_polyline(x, y, h)
-    total = s[-1]
-    if closed:
-        pad = min(int(np.ceil(20 * smoothing_length / h)), len(s) - 2)
+    s, xs, ys = resample_polyline(x, y, FIT_SPACING)
+    return Chord(s=s, x=xs, y=ys, closed=closed)
+
+
+def fit_spline(chord: Chord, smoothing_length, joint: bool = False):
+    """Cubic smoothing splines ``(fx, fy)`` of the coordinates in chord length.
+
+    ``smoothing_length`` [m] is one length scale L (penalty ``lam = L**4 / h``), or one per
+    sample of ``chord``: the fit then weighs the samples by ``(L_min / L)**4`` with
+    ``lam = L_min**4 / h``, so that the equivalent kernel's width is the local L (Silverman
+    1984: the kernel's bandwidth is ``(lam / w)**(1/4)`` where samples have weight w).
+    A loop is fitted with ``20 L`` of its other end added on each side, so the fit is
+    smooth across the join. ``joint`` fits both coordinates in one go (half the set-up
+    cost; equal to the separate fits to rounding), as local lengths always do.
+    """
+    h = FIT_SPACING
+    s, xs, ys = chord.s, chord.x, chord.y
+    local = np.ndim(smoothing_length) > 0
+    largest = float(np.max(smoothing_length))
+    weights = None
+    if local:
+        lengths = np.asarray(smoothing_length, dtype=float)
+        reference = float(lengths.min())
+        weights = (reference / lengths) ** 4
+    else:
+        reference = float(smoothing_length)
+    if chord.closed:
+        total = chord.total
+        pad = min(int(np.ceil(20 * largest / h)), len(s) - 2)
         s_fit = np.concatenate((s[-pad - 1:-1] - total, s, s[1:pad + 1] + total))
         x_fit = np.concatenate((xs[-pad - 1:-1], xs, xs[1:pad + 1]))
         y_fit = np.concatenate((ys[-pad - 1:-1], ys, ys[1:pad + 1]))
+        if weights is not None:
+            weights = np.concatenate((weights[-pad - 1:-1], weights, weights[1:pad + 1]))
     else:
         s_fit, x_fit, y_fit = s, xs, ys
-    lam = smoothing_length**4 / h
-    fx = make_smoothing_spline(s_fit, x_fit, lam=lam)
-    fy = make_smoothing_spline(s_fit, y_fit, lam=lam)
+    lam = reference**4 / h
+    if weights is None and not joint:
+        return (make_smoothing_spline(s_fit, x_fit, lam=lam),
+                make_smoothing_spline(s_fit, y_fit, lam=lam))
+    # Both coordinates in one fit (the banded system is set up once).
+    both = make_smoothing_spline(s_fit, np.column_stack((x_fit, y_fit)),
+                                 w=None if weights is None else np.maximum(weights, 1e-12),
+                                 lam=lam)
+    return _Coordinate(both, 0), _Coordinate(both, 1)
 
+
+class _Coordinate:
+    """One coordinate of a spline fitted to both: called as ``f(u, nu)``."""
+
+    def __init__(self, spline, column: int):
+        self.spline, self.column = spline, column
+
+    def __call__(self, u, nu: int = 0):
+        return self.spline(u, nu)[..., self.column]
+
+
+def spline_curvature(spline, u: np.ndarray) -> np.ndarray:
+    """Signed curvature [1/m] of the spline curve ``(fx, fy)`` at parameters ``u``."""
+    fx, fy = spline
+    dx, dy = fx(u, 1), fy(u, 1)
+    ddx, ddy = fx(u, 2), fy(u, 2)
+    return (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
+
+
+def sample_spline(spline, chord: Chord, spacing: float) -> Curve:
+    """The spline curve re-parameterised by its true arc length and sampled every
+    ``spacing`` metres (a loop without its duplicate end)."""
+    fx, fy = spline
+    total = chord.total
     # True arc length of the spline on a fine grid (chord length differs from it slightly).
     u = np.linspace(0.0, total, max(int(np.ceil(total / (spacing / 4))), 8) + 1)
     speed = np.hypot(fx(u, 1), fy(u, 1))
@@ -124,7 +216,7 @@ def smooth_curve(
     n = max(round(arc[-1] / spacing), 2)
     l = np.linspace(0.0, arc[-1], n + 1)
     u_l = np.interp(l, arc, u)
-    if closed:
+    if chord.closed:
         l, u_l = l[:-1], u_l[:-1]
     dx, dy = fx(u_l, 1), fy(u_l, 1)
     ddx, ddy = fx(u_l, 2), fy(u_l, 2)

@@ -90,6 +90,11 @@ class DesiredPath:
         self.closed = closed
         self.lane_width = 3.2
         """Width [m] of the lanes the path runs on (set from the network when built from it)."""
+        self.lane_offset: np.ndarray | None = None
+        """Offset [m] of each sample from the drawn lane centre, left positive (set when the
+        path is built from a network: :func:`latcosim.cosim.build_path`)."""
+        self.report = None
+        """The :class:`latcosim.curvature.PathReport` of a path built from a network."""
         self.spacing = float(curve.l[1] - curve.l[0])
         n = len(curve.l)
         self.length = n * self.spacing if closed else float(curve.l[-1])
@@ -207,11 +212,14 @@ class DesiredPath:
         return Tracking(l=l, e_lat=proj.offset, heading=point[2], curvature=point[3])
 
     def to_frame(self) -> pd.DataFrame:
-        """The path as a table: ``l`` [m], ``x`` [m], ``y`` [m], ``heading`` [rad], ``curvature`` [1/m]."""
+        """The path as a table: ``l`` [m], ``x`` [m], ``y`` [m], ``heading`` [rad], ``curvature``
+        [1/m], and ``lane_offset`` [m] (offset from the drawn lane centre, left positive) for
+        a path built from a network."""
         c = self.curve
-        return pd.DataFrame(
-            {"l": c.l, "x": c.x, "y": c.y, "heading": c.heading, "curvature": c.curvature}
-        )
+        table = {"l": c.l, "x": c.x, "y": c.y, "heading": c.heading, "curvature": c.curvature}
+        if self.lane_offset is not None:
+            table["lane_offset"] = self.lane_offset
+        return pd.DataFrame(table)
 
 
 def read_polyline(path, allow_crossing: bool = False):

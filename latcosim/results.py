@@ -167,6 +167,9 @@ class Results:
     def report(self) -> str:
         """Human-readable per-vehicle L2 norms and the verdict."""
         lines = [self.summary.to_string(index=False, float_format=lambda v: f"{v:.4g}")]
+        path = self.meta.get("path", {})
+        if path.get("min_radius_drawn") is not None and path.get("min_radius") is not None:
+            lines.append(path_line(path))
         window = self.meta.get("window", {})
         if window:
             lines.append(f"window: l = {window['start']:.1f} .. {window['end']:.1f} m")
@@ -182,3 +185,22 @@ class Results:
         if not self.complete:
             lines.append(f"INCOMPLETE: {self.meta.get('message', '')}")
         return "\n".join(lines)
+
+
+def path_line(path: dict) -> str:
+    """The console line(s) on the desired path from ``meta["path"]``: the minimum radius of
+    the drawn lanes and of the path, and where the path leaves the lane centre."""
+    line = (f"path: min radius drawn {path['min_radius_drawn']:.2f} m (l = "
+            f"{path['min_radius_drawn_at']:.0f} m), path {path['min_radius']:.2f} m (l = "
+            f"{path['min_radius_at']:.0f} m; vehicle limit {path['min_radius_vehicle']:.2f} m)")
+    departures = path.get("lane_departures") or []
+    if departures:
+        worst = max(departures, key=lambda d: abs(d["offset"]))
+        outside = sum(bool(d["outside_lane"]) for d in departures)
+        line += (f"\npath leaves the lane centre at {len(departures)} place(s), at most "
+                 f"{abs(worst['offset']):.2f} m (l = {worst['l_peak']:.0f} m)"
+                 + (f", {outside} of them outside the lane" if outside else ""))
+    if path.get("curvature_bound_met") is False:
+        line += ("\nWARNING: the path is still tighter than the vehicle can steer (a U-turn "
+                 "between adjacent lanes?): see meta.json path")
+    return line

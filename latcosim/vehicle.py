@@ -36,7 +36,13 @@ class BicycleParameters:
     length, width : float
         Body size for SUMO [m].
     max_steer : float
-        Steering angle limit [rad].
+        Largest road-wheel steering angle [rad]: the controller's command is clipped to it,
+        and the desired path is never curved more than ``tan(max_steer) / (a + b)``
+        (:func:`latcosim.curvature.max_curvature`). Default 0.5127 rad for the Lincoln MKZ:
+        Apollo's calibration of its MKZ (``modules/calibration/data/mkz_example/
+        vehicle_param.pb.txt``) gives a steering-wheel limit of 8.203 rad at a steering ratio
+        of 16 and, consistently, a minimum turning radius of 5.05 m at its 2.845 m wheelbase;
+        with Table I's a + b = 2.85 m the path's tightest radius is 5.06 m.
     """
 
     mass: float = 1896.0
@@ -48,13 +54,16 @@ class BicycleParameters:
     front_overhang: float = 0.9
     length: float = 4.9
     width: float = 1.9
-    max_steer: float = 0.6
+    max_steer: float = 0.5127
 
     def __post_init__(self):
         for name in ("mass", "yaw_inertia", "cornering_front", "cornering_rear",
                      "cg_to_front_axle", "cg_to_rear_axle", "length", "width", "max_steer"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"vehicle.{name} must be positive, got {getattr(self, name)}")
+        if not self.max_steer < 1.2:
+            raise ValueError(f"vehicle.max_steer is a road-wheel angle in rad, below 1.2 "
+                             f"(69 degrees), got {self.max_steer}")
         if self.front_overhang < 0.0:
             raise ValueError("vehicle.front_overhang must not be negative")
         if self.cg_to_front_axle + self.front_overhang > self.length:
