@@ -51,8 +51,12 @@ DEVIATION_TOLERANCE = 0.15
 the drawing accuracy of OSM shapes (decimetres) and a small part of the 0.65 m either side
 of a 1.9 m car in a 3.2 m lane."""
 
-MAX_SMOOTHING = 200.0
+MAX_SMOOTHING = 50.0
 """Longest smoothing length [m] the curvature bound may use."""
+
+MAX_REACH = 64.0
+"""Farthest [m] the curvature bound widens the smoothing around a place that is too tight
+(a U-turn between adjacent lanes is not made drivable by smoothing the whole route)."""
 
 BOUND_ITERATIONS = 16
 """Refits allowed to bring the curvature under the bound."""
@@ -75,7 +79,7 @@ def drawn_curvature(x: np.ndarray, y: np.ndarray, closed: bool,
     after ``s`` along the polyline (resampled every 0.5 m).
 
     A drawn arc of radius R >> ``half_chord`` gives 1/R; a kink of angle theta gives
-    ``2 sin(theta / 2) / (2 half_chord)`` (a 10 degree kink: 1/11.5 m), so the measure
+    ``2 sin(theta / 2) / half_chord`` (a 10 degree kink: 1/11.5 m), so the measure
     does not call every shape point a corner.
     """
     chord = resample_for_fit(x, y, closed)
@@ -181,12 +185,9 @@ def _spread(values: np.ndarray, reach: np.ndarray, closed: bool) -> np.ndarray:
     return out
 
 
-VERTICES_ONLY = True
-
-
 def vertices(chord: Chord) -> np.ndarray:
-    """Samples of ``chord`` where the polyline turns (by more than 1e-4 rad): the drawn
-    shape points, as opposed to the straight chords between them."""
+    """Samples of ``chord`` where the polyline turns (by more than 1e-4 rad), and the ends of
+    an open one: the drawn shape points, as opposed to the straight chords between them."""
     dx, dy = np.diff(chord.x), np.diff(chord.y)
     heading = np.arctan2(dy, dx)
     turn = np.abs(np.angle(np.exp(1j * np.diff(heading))))
@@ -194,61 +195,123 @@ def vertices(chord: Chord) -> np.ndarray:
         across = abs(float(np.angle(np.exp(1j * (heading[0] - heading[-1])))))
         turn = np.concatenate(([across], turn, [across]))
     else:
-        turn = np.concatenate(([0.0], turn, [0.0]))
+        turn = np.concatenate(([np.inf], turn, [np.inf]))
     return turn > 1e-4
+
+
+SAG_ALLOWANCE = 0.5
+"""Most [m] the adaptive smoothing may add to :data:`DEVIATION_TOLERANCE` at a shape point
+for the sag of the chords beside it."""
+
+
+def allowances(chord: Chord, drawn: np.ndarray) -> np.ndarray:
+    """Per sample: how far [m] a smooth curve through the shape points lies from the chords
+    at a shape point, about ``theta d / 8`` for a point turning by theta (over it and the
+    samples beside it) whose nearer neighbouring shape point (beyond 1 m) is d away (the
+    sag of an arc's chords, ``d**2 / (8 R)``), at most :data:`SAG_ALLOWANCE`."""
+    out = np.zeros(len(chord.s))
+    index = np.flatnonzero(drawn)
+    if len(index) < 2:
+        return out
+    heading = np.arctan2(np.diff(chord.y), np.diff(chord.x))
+    turn = np.zeros(len(chord.s))
+    turn[1:-1] = np.abs(np.angle(np.exp(1j * np.diff(heading))))
+    turn = np.convolve(turn, np.ones(3), "same")
+    place = chord.s[index]
+    if chord.closed:
+        place = np.concatenate((place - chord.total, place, place + chord.total))
+    later = np.searchsorted(place, chord.s[index] + 1.0, side="right")
+    earlier = np.searchsorted(place, chord.s[index] - 1.0, side="left") - 1
+    after = np.where(later < len(place), place[np.minimum(later, len(place) - 1)]
+                     - chord.s[index], np.inf)
+    before = np.where(earlier >= 0, chord.s[index] - place[np.maximum(earlier, 0)], np.inf)
+    gap = np.minimum(before, after)
+    out[index] = np.minimum(SAG_ALLOWANCE, turn[index] * np.where(np.isfinite(gap), gap, 0.0)
+                            / 8.0)
+    # The samples of one shape point (within 1 m) share its allowance.
+    return np.where(drawn, maximum_filter1d(out, 5, mode="wrap" if chord.closed else
+                                            "nearest"), 0.0)
 
 
 def adaptive_lengths(chord: Chord, tolerance: float | None = None) -> np.ndarray:
     """Smoothing length per sample of ``chord`` [m]: the largest of :data:`LADDER` whose
-    fit, and the fits of every shorter one, stays within ``tolerance`` [m] of the drawn
-    shape points (:func:`vertices`; the chords between them are not data) within ``+-2 L``
-    of the sample."""
+    fit, and the fits of every shorter one, stays within ``tolerance`` [m] (plus the chords'
+    sag, :func:`allowances`) of the drawn shape points (:func:`vertices`; the chords between
+    them are not data) within ``+-2 L`` of the sample, growing by at most :data:`SLOPE`."""
     tolerance = DEVIATION_TOLERANCE if tolerance is None else tolerance
     level = np.zeros(len(chord.s), dtype=int)
     still = np.ones(len(chord.s), dtype=bool)
-    drawn = vertices(chord) if VERTICES_ONLY else np.ones(len(chord.s), bool)
+    drawn = vertices(chord)
+    allowed = tolerance + allowances(chord, drawn)
     for k, length in enumerate(LADDER):
         if k == 0:
             continue
-        deviation = _deviation(fit_spline(chord, float(length), joint=True), chord) * drawn
+        deviation = _deviation(fit_spline(chord, float(length), joint=True), chord)
+        excess = np.where(drawn, deviation - allowed, -np.inf)
         reach = np.full(len(chord.s), int(np.ceil(2.0 * length / FIT_SPACING)))
-        ok = _spread(deviation, reach, chord.closed) <= tolerance
+        ok = _spread(excess, reach, chord.closed) <= 0.0
         still &= ok
         level[still] = k
         if not still.any():
             break
-    return LADDER[level]
+    return limit_slope(LADDER[level], SLOPE, chord.closed)
 
 
-def bound_curvature(chord: Chord, lengths: np.ndarray, kappa_max: float):
+SLOPE = 0.25
+"""How fast the adaptive smoothing length may grow along the path [m per m]: long L next to
+short L would let the weakly held stretch swing about the strongly held one."""
+
+
+def limit_slope(lengths: np.ndarray, slope: float, closed: bool) -> np.ndarray:
+    """The largest ``L' <= lengths`` with ``|dL'/ds| <= slope`` (per sample of
+    :data:`FIT_SPACING`): ``L'(s) = min over s' of L(s') + slope |s - s'|``."""
+    n = len(lengths)
+    values = np.tile(lengths, 3) if closed else lengths
+    s = slope * FIT_SPACING * np.arange(len(values))
+    forward = s + np.minimum.accumulate(values - s)
+    backward = -s + np.minimum.accumulate((values + s)[::-1])[::-1]
+    out = np.minimum(forward, backward)
+    return out[n:2 * n] if closed else out
+
+
+def bound_curvature(chord: Chord, lengths: np.ndarray, kappa_max: float,
+                    max_offset: float = math.inf):
     """Widen the smoothing where the fit is curved more than ``kappa_max`` [1/m].
 
-    Each refit multiplies L by the excess ``|kappa| / (0.97 kappa_max)`` (at most 3) over the
-    stretch that exceeds it, spread by a reach that starts at ``L / 2`` and grows by 1.4 per
-    refit: a narrow stretch of long L lets the fit bridge the corner freely while the drawn
-    lanes either side hold it, so the corner is rounded with little offset; where that
-    bridge is still too tight, the stretch widens. Returns ``(spline, lengths, bounded,
-    met)``: ``met`` is false if :data:`BOUND_ITERATIONS` refits did not reach the bound
-    (a U-turn between adjacent lanes, say).
+    Each refit multiplies L by the squared excess ``(|kappa| / (0.97 kappa_max))**2`` (at
+    most 3) over the stretch that exceeds it, spread by a reach that starts at ``L / 2`` and
+    grows by 1.25 per refit (at most :data:`MAX_REACH`): a narrow stretch of long L lets the
+    fit bridge the corner freely while the drawn lanes either side hold it, so the corner is
+    rounded with little offset; where that bridge is still too tight, the stretch widens.
+    The curvature is checked every 0.1 m. Returns ``(spline, lengths, bounded, met)``:
+    ``met`` is false if :data:`BOUND_ITERATIONS` refits did not reach the bound, or if
+    reaching it would take the path more than ``max_offset`` [m] off the drawn polyline (a
+    U-turn between adjacent lanes, say): the last fit within ``max_offset`` is kept.
     """
     target = 0.97 * kappa_max
     lengths = np.asarray(lengths, dtype=float)
     uniform = bool(np.all(lengths == lengths[0]))
     spline = fit_spline(chord, float(lengths[0]) if uniform else lengths)
     bounded, met = False, False
+    check = np.linspace(0.0, chord.total, int(np.ceil(chord.total / 0.1)) + 1)
     for iteration in range(BOUND_ITERATIONS + 1):
-        kappa = np.abs(spline_curvature(spline, chord.s))
-        if kappa.max() <= kappa_max:
+        fine = np.abs(spline_curvature(spline, check))
+        if fine.max() <= kappa_max:
             met = True
             break
         if iteration == BOUND_ITERATIONS:
             break
         bounded = True
-        excess = np.minimum(np.maximum(kappa / target, 1.0), 3.0)
-        reach = np.ceil(0.5 * 1.4**iteration * lengths * excess / FIT_SPACING).astype(int)
-        reach = 2 ** np.ceil(np.log2(np.maximum(reach, 1))).astype(int)
-        lengths = np.minimum(lengths * _spread(excess, reach, chord.closed), MAX_SMOOTHING)
-        spline = fit_spline(chord, lengths)
+        # The largest curvature within a sample's 0.5 m, at the samples.
+        kappa = np.interp(chord.s, check, maximum_filter1d(fine, 7))
+        excess = np.minimum(np.maximum(kappa / target, 1.0) ** 2, 3.0)
+        reach = np.ceil(0.5 * 1.25**iteration * lengths * excess / FIT_SPACING)
+        reach = 2 ** np.ceil(np.log2(np.clip(reach, 1, MAX_REACH / FIT_SPACING))).astype(int)
+        wider = np.minimum(lengths * _spread(excess, reach, chord.closed), MAX_SMOOTHING)
+        candidate = fit_spline(chord, wider)
+        if _deviation(candidate, chord).max() > max_offset:
+            break
+        spline, lengths = candidate, wider
     return spline, lengths, bounded, met
 
 
@@ -298,7 +361,9 @@ def drivable_curve(x: np.ndarray, y: np.ndarray, closed: bool, *, kappa_max: flo
     kappa_max : float
         Curvature bound [1/m] (:func:`max_curvature`).
     lane_width : float
-        Width of the lanes [m] (an offset beyond half of it is outside the lane).
+        Width of the lanes [m]: an offset beyond half of it is outside the lane, and the
+        curvature bound gives way (``met`` false) rather than move the path more than a
+        lane width off the drawn centre.
     smoothing_length : float or None
         A fixed base smoothing length [m]; None adapts it to the polyline.
     spacing : float
@@ -314,7 +379,8 @@ def drivable_curve(x: np.ndarray, y: np.ndarray, closed: bool, *, kappa_max: flo
         lengths = adaptive_lengths(chord)
     else:
         lengths = np.full(len(chord.s), float(smoothing_length))
-    spline, lengths, bounded, met = bound_curvature(chord, lengths, kappa_max)
+    spline, lengths, bounded, met = bound_curvature(chord, lengths, kappa_max,
+                                                    max_offset=lane_width)
     curve = sample_spline(spline, chord, spacing)
     offset = lane_offset(curve, x, y, closed)
     s_drawn, kappa_drawn = drawn_curvature(x, y, closed)

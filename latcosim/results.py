@@ -8,7 +8,8 @@ Files written by :meth:`Results.export` (a contract: names and units stay):
   e_lat, e_heading`` every step, plus ``vy, r, off_road`` and the control law's columns
   (FF followers: ``e_lat_ref, e_heading_ref, curvature_ref`` against the recorded path;
   LFP: ``u_l, v2v_valid``);
-- ``path.csv``: ``l, x, y, heading, curvature`` of the desired path (one lap on a circuit;
+- ``path.csv``: ``l, x, y, heading, curvature`` of the desired path and ``lane_offset``, its
+  offset from the drawn lane centre [m, left positive] (one lap on a circuit;
   with several groups of platoons on their own paths, a ``group`` column);
 - ``summary.csv``: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat, ratio_e_lat, ratio_e``;
 - ``events.csv``: ``t, l, vehicle, kind, detail`` (cut-ins, collisions, fallbacks, lane
