@@ -57,10 +57,10 @@ class RoadConfig:
         Optional SUMO configuration (``.sumocfg``): its network, demand and options run
         untouched around the platoon; ``net`` defaults to its network.
     smoothing_length : float or None
-        Length scale [m] over which lane-shape kinks are smoothed. Left out (the default),
-        it adapts along the path to the drawn network (:mod:`latcosim.curvature`): as long
-        as the path stays within 0.15 m of the drawn lane centre, 1 .. 43 m. A value fixes
-        it (1 m is what the paper's test track is drawn for). Either way, where the lanes
+        A fixed length scale [m] of the lane-shape smoothing (left out: adapted along the
+        path to the drawn network). The adaptive one (:mod:`latcosim.curvature`) is the
+        longest of 1 .. 43 m that keeps the path within 0.15 m of the shape points; 1 m is
+        what the paper's finely drawn test track is made for. Either way, where the lanes
         are drawn tighter than the vehicle can steer (``vehicle.max_steer``), the path
         rounds them.
     """
