@@ -8,7 +8,9 @@ twice over the same number of steps:
 2. the *floor*: plain libsumo stepping the same scenario (same platoon vehicles, same
    background traffic) with the same per-vehicle reads (speeds, lanes every 10 steps), the
    same pose writes (``moveToXY`` of the poses latcosim wrote in run 1, matched to the
-   route where latcosim did so) and the same route-horizon updates, and nothing else.
+   route where latcosim did so), the same footprint registration (lateral offsets every 10
+   steps, sublane requests for vehicles near a lane border, :mod:`latcosim.footprint`) and
+   the same route-horizon updates, and nothing else.
 
 The ratio ``latcosim / floor`` is what latcosim adds to SUMO; the real-time factor is
 simulated over wall-clock time; peak memory is the process's peak resident set during run 1.
@@ -198,6 +200,7 @@ def run_floor(case: Case, file: Path) -> dict:
 
 def time_floor(sim, fresh, xf, yf, angle, route) -> float:
     """Seconds plain SUMO takes for the same steps with the same reads and writes."""
+    from latcosim.footprint import CHECK_STEPS
     from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
 
     try:
@@ -207,9 +210,13 @@ def time_floor(sim, fresh, xf, yf, angle, route) -> float:
             sim.execute_move()
             sim.speeds(ids)
             sim.move(ids, xf[k], yf[k], angle[k], on_route=route[k])
+            for g in fresh:
+                g.footprints.register(sim)
             sim.step()
+            if (k + 1) % CHECK_STEPS == 0:
+                for g in fresh:
+                    g.footprints.check(sim, g.ids, sim.lanes(g.ids))
             if (k + 1) % ROUTE_CHECK_STEPS == 0:
-                sim.lanes(ids)
                 for g in fresh:
                     keep_routes(sim, g.platoon)
         return time.perf_counter() - start

@@ -8,7 +8,9 @@ One step, in this order (it keeps SUMO's longitudinal motion SUMO's):
 4. the bicycle model integrates one step with SUMO's vx; the steering angle ramps over the
    step with the slope of the last two commands (a first-order hold), so the sampled loop
    follows the paper's continuous-time control law to O(dt^2) instead of lagging dt/2;
-5. the poses go back to SUMO (front bumper, exact lateral offset), and SUMO ends the step.
+5. the poses go back to SUMO (front bumper, exact lateral offset); vehicles near a lane
+   border have SUMO re-register the lane beside theirs that their body covers
+   (:mod:`latcosim.footprint`), and SUMO ends the step.
 
 Near a junction (within 5 m of the desired path's crossing of an internal lane) a pose is
 matched to lanes of the vehicle's own route, since there it lies on internal lanes of other
@@ -189,6 +191,8 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
                 on_route = np.concatenate([np.broadcast_to(g.on_route(), (len(g.ids),))
                                            for g in active])
             sim.move(ids, xf, yf, angle, on_route=on_route)
+            for group in active:
+                group.footprints.register(sim)
             sim.step()
             t = sim.time()
             steps += 1

@@ -15,6 +15,7 @@ from controllers.registry import make_controller
 from latcosim import vehicle
 from latcosim.channel import Information
 from latcosim.config import Config
+from latcosim.footprint import CHECK_STEPS, Footprints
 from latcosim.path import DesiredPath, wrap_angle
 from latcosim.platoon import Plan, Platoon
 from latcosim.recorder import Recorder
@@ -89,6 +90,7 @@ class Group:
         self.surroundings.min_clearance = platoon.clearance
         self.watch = bool(config.traffic or config.road.sumocfg)
         self.neighbours = self.watch or bool(config.cut_ins)
+        self.footprints = Footprints(config.vehicle.width)
         self.previous: np.ndarray | None = None
         self.junctions: np.ndarray | None = None
         self.wide: np.ndarray | bool = False
@@ -159,17 +161,19 @@ class Group:
 
     def after_step(self, sim: Simulation, t: float, steps: int) -> None:
         """Checks after SUMO's step: surroundings every step; clearance (with traffic or
-        cut-ins), cut-ins from the traffic and vehicles off SUMO's lanes every 10 steps; the
-        route horizon."""
+        cut-ins), cut-ins from the traffic, vehicles off SUMO's lanes and vehicles near a lane
+        border (:mod:`latcosim.footprint`) every 10 steps; the route horizon."""
         platoon = self.platoon
         self.surroundings.step(sim, t, platoon.l)
-        if steps % 10 == 0:
+        if steps % CHECK_STEPS == 0:
             if self.neighbours:
                 self.surroundings.clearance(sim, self.config.vehicle.width,
                                             self.config.vehicle.length)
             if self.watch:
                 self.surroundings.watch_gaps(sim, t, platoon.l)
-            lost = np.array([lane == "" for lane in sim.lanes(platoon.ids)])
+            lanes = sim.lanes(platoon.ids)
+            self.footprints.check(sim, platoon.ids, lanes)
+            lost = np.array([lane == "" for lane in lanes])
             platoon.off_lane += lost
             # Off SUMO's lanes for a whole second: off the road.
             platoon.off_road |= platoon.off_lane_run(lost) >= 10
@@ -185,6 +189,7 @@ class Group:
             platoon.events.append({"t": t, "l": float(platoon.l[k]), "vehicle": vid,
                                    "kind": "member_left", "detail": str(lost)})
             platoon.left.append(vid)
+            self.footprints.drop(vid)
             self.controller.relink(k)
             platoon.remove(k)
             if self.previous is not None:

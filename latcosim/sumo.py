@@ -24,6 +24,21 @@ connections too. SUMO then scans the vehicle's route, passed edges included (set
 them), so its cost grows with the distance driven: latcosim sets it only near junctions."""
 
 
+SUBLANE_NUDGE = 1e-4
+"""Lateral distance [m] of the sublane request that registers a platoon vehicle's footprint.
+
+moveToXY writes the lateral offset of a vehicle that stays on its lane straight into SUMO's
+state, without updating the *shadow lane* (the neighbouring lane its body reaches into):
+SUMO updates a shadow lane only when its own lane changer moves a vehicle sideways, or when
+the vehicle moves on to another lane. Without it, traffic on that lane does not see the
+body (no leader, no braking, no collision). A sublane request (``changeSublane``) of this
+size makes SUMO's lane changer take the vehicle in hand in the same step: it moves it by at
+most this much and re-registers its shadow lane at its lateral position, exactly as for its
+own vehicles; the pose written by moveToXY then replaces the position (the platoon keeps its
+exact pose and SUMO's longitudinal motion). Requests below about 2e-5 m are ignored by SUMO;
+the one left behind is SUMO's lateral speed reading of at most 0.01 m/s."""
+
+
 class VehicleLost(LatcosimError):
     """A platoon vehicle is no longer in the simulation (``vehicle``: its id)."""
 
@@ -89,6 +104,8 @@ class Simulation:
             raise NetworkError(f"SUMO could not start on {where}: {exc}".splitlines()[0]) from None
         self._vehicle = self._sumo.vehicle
         self._simulation = self._sumo.simulation
+        self._lane_widths: dict[str, float] = {}
+        self._watched: set[str] = set()
 
     @staticmethod
     def version() -> str:
@@ -131,6 +148,7 @@ class Simulation:
         self._vehicle.add(vehicle_id, route_id, typeID=type_id, departLane=str(lane),
                           departPos=repr(pos), departSpeed=repr(speed))
         self._vehicle.setLaneChangeMode(vehicle_id, 0)
+        self._vehicle.setLateralAlignment(vehicle_id, "arbitrary")
 
     def present(self) -> set[str]:
         """Ids of the vehicles currently in the simulation."""
@@ -157,6 +175,7 @@ class Simulation:
         """Switch SUMO's lane changing off for vehicles latcosim steers."""
         for vid in ids:
             self._vehicle.setLaneChangeMode(vid, 0)
+            self._vehicle.setLateralAlignment(vid, "arbitrary")
 
     def restore_route(self, vehicle_id: str, edges: list[str]) -> bool:
         """Give a vehicle a route starting at its current edge; false if SUMO refuses."""
@@ -220,6 +239,47 @@ class Simulation:
         v = self._vehicle
         x, y = v.getPosition(vehicle_id)
         return x, y, v.getAngle(vehicle_id), v.getLength(vehicle_id), v.getWidth(vehicle_id)
+
+    def lane_widths(self, lane_ids: list[str]) -> np.ndarray:
+        """Widths [m] of lanes (NaN for ``""``, no lane)."""
+        known, get = self._lane_widths, self._sumo.lane.getWidth
+        out = np.empty(len(lane_ids))
+        for k, lane in enumerate(lane_ids):
+            if lane not in known:
+                known[lane] = float(get(lane)) if lane else float("nan")
+            out[k] = known[lane]
+        return out
+
+    def shadow_lanes(self, ids: list[str]) -> list[str]:
+        """The lane beside its own that each vehicle's body reaches into, as SUMO's sublane
+        model has it registered ('' if none)."""
+        get = self._vehicle.getShadowLaneID
+        return [get(i) for i in ids]
+
+    def register_footprints(self, ids: list[str], directions: list[float]) -> None:
+        """Make SUMO re-register the shadow lanes of these vehicles in this step (see
+        :data:`SUBLANE_NUDGE`); ``directions`` +1 / -1 (towards each one's lane centre)."""
+        change = self._vehicle.changeSublane
+        for vid, direction in zip(ids, directions):
+            change(vid, direction * SUBLANE_NUDGE)
+
+    def watch_nearby(self, ids: list[str], radius: float) -> None:
+        """Ask SUMO for the vehicles within ``radius`` [m] of each of ``ids`` every step
+        (a context subscription: position, angle, length, width); see :meth:`nearby`."""
+        tc = self._sumo.constants
+        for vid in set(ids) - self._watched:
+            self._vehicle.subscribeContext(
+                vid, tc.CMD_GET_VEHICLE_VARIABLE, radius,
+                [tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_LENGTH, tc.VAR_WIDTH])
+            self._watched.add(vid)
+
+    def nearby(self, vehicle_id: str) -> dict[str, tuple[float, float, float, float, float]]:
+        """``{id: (x, y, angle_deg, length, width)}`` (front bumper, SUMO angle) of the vehicles
+        near a watched vehicle in the last step, itself included."""
+        tc = self._sumo.constants
+        found = self._vehicle.getContextSubscriptionResults(vehicle_id)
+        return {other: (v[tc.VAR_POSITION][0], v[tc.VAR_POSITION][1], v[tc.VAR_ANGLE],
+                        v[tc.VAR_LENGTH], v[tc.VAR_WIDTH]) for other, v in found.items()}
 
     def add_background(self, vehicle_id: str, edges: list[str], depart: float, lane: str,
                        type_id: str, position: str = "base") -> bool:

@@ -1,0 +1,71 @@
+"""The platoon's footprint in SUMO: every lane a platoon vehicle's body covers knows it.
+
+SUMO's sublane model (``--lateral-resolution``) keeps, for a vehicle whose body reaches
+into the lane beside its own, a *shadow lane* on which it counts as a (partial) vehicle:
+traffic there takes it as leader or follower, keeps its lateral gaps to it, decides lane
+changes around it and collides with it. moveToXY places a platoon vehicle exactly but does
+not update the shadow lane while the vehicle stays on its lane (see
+:data:`latcosim.sumo.SUBLANE_NUDGE`), so traffic on the neighbouring lane would drive
+through a platoon vehicle that reaches into it.
+
+:class:`Footprints` finds, every :data:`CHECK_STEPS` steps, the vehicles whose body is
+within :data:`NEAR_MARGIN` of a lane border (from SUMO's lateral offset and lane width) and
+has SUMO re-register their shadow lanes in every step until the next check. Vehicles well
+inside their lane (the paper's runs) cost nothing but the check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from latcosim.sumo import Simulation
+
+CHECK_STEPS = 10
+"""Every this many steps the vehicles near a lane border are found anew."""
+
+NEAR_MARGIN = 0.5
+"""Body side to lane border [m] below which a vehicle's shadow lane is kept up to date:
+covers a lateral speed of 5 m/s between two checks (0.1 s at the default step)."""
+
+
+def near_border(offset: np.ndarray, lane_width: np.ndarray, vehicle_width: float,
+                margin: float = NEAR_MARGIN) -> np.ndarray:
+    """Whether a body of ``vehicle_width`` [m] at lateral ``offset`` [m] from its lane's
+    centre (left positive) comes within ``margin`` [m] of the border of a lane of
+    ``lane_width`` [m], or crosses it; false without a lane (NaN width)."""
+    with np.errstate(invalid="ignore"):
+        return np.abs(offset) + 0.5 * vehicle_width > 0.5 * lane_width - margin
+
+
+class Footprints:
+    """Which platoon vehicles get their shadow lanes re-registered, and the calls that do it.
+
+    Parameters
+    ----------
+    vehicle_width : float
+        Body width [m] of the platoon vehicles.
+    """
+
+    def __init__(self, vehicle_width: float):
+        self.vehicle_width = vehicle_width
+        self.ids: list[str] = []
+        self.directions: list[float] = []
+
+    def check(self, sim: Simulation, ids: list[str], lanes: list[str]) -> None:
+        """Find the vehicles near a lane border (``lanes``: their SUMO lanes, '' off the
+        network)."""
+        offset = sim.lateral_offsets(ids)
+        near = near_border(offset, sim.lane_widths(lanes), self.vehicle_width)
+        self.ids = [v for v, n in zip(ids, near) if n]
+        self.directions = [-1.0 if o > 0.0 else 1.0 for o, n in zip(offset, near) if n]
+
+    def drop(self, vehicle_id: str) -> None:
+        """Forget a vehicle that left the simulation."""
+        keep = [k for k, v in enumerate(self.ids) if v != vehicle_id]
+        self.ids = [self.ids[k] for k in keep]
+        self.directions = [self.directions[k] for k in keep]
+
+    def register(self, sim: Simulation) -> None:
+        """This step's shadow-lane registration (after the poses were written)."""
+        if self.ids:
+            sim.register_footprints(self.ids, self.directions)
