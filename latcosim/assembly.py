@@ -136,7 +136,7 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     trajectory = LazyTable(lambda: recorder.frames(TRAJECTORY_COLUMNS, names, PIECE_STEPS))
     lane_width = getattr(group.path, "lane_width", 3.2)
     inputs = [c for c in EVENT_INPUTS if c in recorder.names]
-    logged, fallback = list(group.platoon.events), {}
+    logged, fallback = list(group.platoon.events) + group.surroundings.contacts.finish(), {}
     for k, vid in enumerate(recorder.ids):
         stream = VehicleEvents(vid, lane_width, config.vehicle.width, config.simulation.step)
         for log in recorder.frames([], inputs, PIECE_STEPS, [k]):

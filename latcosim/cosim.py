@@ -150,6 +150,9 @@ def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPat
         first += g.platoon.count
     sim.step()
     check_inserted(sim, [v for group in groups for v in group.ids])
+    if len(groups) > 1:
+        for group in groups:
+            group.watch_others = True   # contacts between groups
     return groups
 
 

@@ -1,6 +1,7 @@
 """The events table of a run: ``t, l, vehicle, kind, detail``.
 
-Kinds: ``cut_in`` and ``collision`` (logged during the run), ``cleared`` (a background
+Kinds: ``cut_in`` and ``collision`` (logged during the run; a collision is an interval, see
+:class:`ContactIntervals`), ``cleared`` (a background
 vehicle removed to make room for the platoon's insertion), ``member_left`` (a platoon
 vehicle SUMO lost), and from the logged columns: ``v2v_fallback`` (an LFP follower without a
 message for its arc length), ``sensing_fallback`` (an FF follower not seeing its
@@ -145,3 +146,58 @@ def events_table(logged: list[dict], trajectory: pd.DataFrame, lane_width: float
 def counts(table: pd.DataFrame) -> dict[str, int]:
     """Events per kind."""
     return {str(k): int(v) for k, v in table["kind"].value_counts().sort_index().items()}
+
+
+class ContactIntervals:
+    """Contacts between a platoon vehicle and another vehicle as intervals: one ``collision``
+    row per contact, at its start, with its end, the other vehicle, the peak overlap
+    (penetration depth of the bodies, :func:`latcosim.rectangles.overlap_depth`) and whether
+    SUMO reported it, in ``detail``.
+
+    A contact is fed by :meth:`seen` at every check that finds the bodies overlapping and by
+    SUMO's collision reports; it ends when neither saw it for ``gap`` [s].
+    """
+
+    def __init__(self, gap: float):
+        self.gap = gap
+        self.open: dict[tuple[str, str], dict] = {}
+        self.rows: list[dict] = []
+        self.peak: dict[str, float] = {}
+
+    def seen(self, t: float, l: float, vehicle: str, other: str, overlap: float | None = None,
+             sumo: str = "") -> None:
+        """The pair ``(vehicle, other)`` in contact at time ``t`` [s] (``l``: the vehicle's arc
+        length [m]); ``overlap`` [m] if measured; ``sumo``: SUMO's report of it."""
+        contact = self.open.get((vehicle, other))
+        if contact is None:
+            contact = self.open[(vehicle, other)] = {
+                "t0": t, "l0": l, "t1": t, "l1": l, "peak": None, "sumo": ""}
+        contact["t1"], contact["l1"] = t, l
+        if overlap is not None:
+            contact["peak"] = max(contact["peak"] or 0.0, float(overlap))
+            self.peak[vehicle] = max(self.peak.get(vehicle, 0.0), float(overlap))
+        if sumo and not contact["sumo"]:
+            contact["sumo"] = sumo
+
+    def close_stale(self, t: float) -> None:
+        """End the contacts not seen for ``gap`` before ``t``."""
+        for key in [k for k, c in self.open.items() if c["t1"] < t - self.gap - 1e-9]:
+            self._close(key)
+
+    def finish(self) -> list[dict]:
+        """End every contact; all rows, in time order."""
+        for key in list(self.open):
+            self._close(key)
+        self.rows.sort(key=lambda r: r["t"])
+        return self.rows
+
+    def _close(self, key: tuple[str, str]) -> None:
+        c = self.open.pop(key)
+        vehicle, other = key
+        peak = (f"peak overlap {c['peak']:.2f} m" if c["peak"] is not None else
+                "overlap not measured")
+        reported = f"SUMO: {c['sumo']}" if c["sumo"] else "not reported by SUMO"
+        self.rows.append({
+            "t": c["t0"], "l": c["l0"], "vehicle": vehicle, "kind": "collision",
+            "detail": (f"until t = {c['t1']:.2f} s, l = {c['l1']:.1f} m "
+                       f"({c['t1'] - c['t0']:.2f} s), with {other}, {peak}, {reported}")})

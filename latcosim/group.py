@@ -21,7 +21,7 @@ from latcosim.platoon import Plan, Platoon
 from latcosim.recorder import Recorder
 from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
 from latcosim.sumo import Simulation, VehicleLost
-from latcosim.surroundings import Surroundings
+from latcosim.surroundings import NEARBY_RADIUS, Surroundings
 from latcosim.tracking import error_rates
 
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
@@ -91,6 +91,10 @@ class Group:
         self.watch = bool(config.traffic or config.road.sumocfg)
         self.neighbours = self.watch or bool(config.cut_ins)
         self.footprints = Footprints(config.vehicle.width)
+        self.watch_others = self.neighbours
+        """Check contacts with vehicles outside the group too (traffic, cut-ins, other
+        groups)."""
+        self._watching = False
         self.previous: np.ndarray | None = None
         self.junctions: np.ndarray | None = None
         self.wide: np.ndarray | bool = False
@@ -165,6 +169,13 @@ class Group:
         border (:mod:`latcosim.footprint`) every 10 steps; the route horizon."""
         platoon = self.platoon
         self.surroundings.step(sim, t, platoon.l)
+        if steps % self.surroundings.contact_steps == 0:
+            if self.watch_others and not self._watching:
+                sim.watch_nearby(platoon.ids, NEARBY_RADIUS)
+                self._watching = True
+            xf, yf = vehicle.front_bumper(platoon.state, self.config.vehicle)
+            self.surroundings.check_contacts(sim, t, platoon.l, xf, yf,
+                                             platoon.state[:, vehicle.PSI], self.watch_others)
         if steps % CHECK_STEPS == 0:
             if self.neighbours:
                 self.surroundings.clearance(sim, self.config.vehicle.width,

@@ -12,11 +12,22 @@ from __future__ import annotations
 import numpy as np
 
 from latcosim.config import Config
+from latcosim.events import ContactIntervals
 from latcosim.exceptions import LatcosimError
+from latcosim.rectangles import body_centre, overlap_depth, reach
 from latcosim.sumo import Simulation
 
 SENSING_LOOKAHEAD = 250.0
 """How far ahead [m] SUMO is asked for a follower's leader when checking occlusion."""
+
+CONTACT_INTERVAL = 0.05
+"""Time [s] between two contact checks of the platoon's bodies (every step if the step is
+longer)."""
+
+NEARBY_RADIUS = 30.0
+"""Distance [m] around a platoon vehicle's front bumper within which SUMO reports other
+vehicles for the contact check: a body longer than a 25 m road train that overlaps it has
+its front bumper nearer."""
 
 
 def add_traffic(sim: Simulation, config: Config, net_edges: list[str], horizon: float) -> int:
@@ -61,6 +72,48 @@ class Surroundings:
         self.original = list(ids)
         self.sensing = config.controller.strategy == "ff" and (
             config.sensing.occlusion or config.sensing.range > 0.0)
+        self.contact_steps = max(1, round(CONTACT_INTERVAL / config.simulation.step))
+        self.contacts = ContactIntervals(gap=1.5 * self.contact_steps * config.simulation.step)
+        self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def check_contacts(self, sim: Simulation, t: float, l: np.ndarray, x_front: np.ndarray,
+                       y_front: np.ndarray, psi: np.ndarray, others: bool) -> None:
+        """Contacts of the platoon's bodies (front bumpers ``x_front, y_front`` [m], headings
+        ``psi`` [rad]) with each other and, with ``others``, with every vehicle SUMO has
+        within :data:`NEARBY_RADIUS` (see :meth:`Simulation.watch_nearby`): oriented
+        rectangles, separating-axis test; each overlap feeds :attr:`contacts`."""
+        ids, p = self.ids, self.config.vehicle
+        length, width = p.length, p.width
+        cx, cy = body_centre(x_front, y_front, psi, length)
+        n = len(ids)
+        if n > 1:
+            if n not in self._pairs:
+                self._pairs[n] = np.triu_indices(n, 1)
+            a, b = self._pairs[n]
+            close = np.hypot(cx[b] - cx[a], cy[b] - cy[a]) < 2.0 * reach(length, width)
+            if close.any():
+                a, b = a[close], b[close]
+                depth = overlap_depth(cx[a], cy[a], psi[a], length, width,
+                                      cx[b], cy[b], psi[b], length, width)
+                for i, j, d in zip(a[depth > 0.0], b[depth > 0.0], depth[depth > 0.0]):
+                    # One contact per pair, under the member further back.
+                    self.contacts.seen(t, float(l[j]), ids[j], ids[i], float(d))
+        if others:
+            members = set(ids)
+            own = reach(length, width)
+            for k, vid in enumerate(ids):
+                for other, (ox, oy, angle, olength, owidth) in sim.nearby(vid).items():
+                    if other in members:
+                        continue
+                    opsi = np.radians(90.0 - angle)
+                    ocx, ocy = body_centre(ox, oy, opsi, olength)
+                    if np.hypot(ocx - cx[k], ocy - cy[k]) > own + reach(olength, owidth):
+                        continue
+                    d = float(overlap_depth(cx[k], cy[k], psi[k], length, width,
+                                            ocx, ocy, opsi, olength, owidth))
+                    if d > 0.0:
+                        self.contacts.seen(t, float(l[k]), vid, other, d)
+        self.contacts.close_stale(t)
 
     def clearance(self, sim: Simulation, width: float, length: float) -> None:
         """Lateral clearance [m] of each platoon vehicle to other vehicles alongside it
@@ -110,10 +163,14 @@ class Surroundings:
         """Collisions of platoon members in the last step, and cut-ins that are due."""
         members = set(self.ids)
         for collider, victim in sim.collisions():
-            for vid in (collider, victim):
-                if vid in members:
-                    self.log(t, float(l[self.ids.index(vid)]), vid, "collision",
-                             f"{collider} hit {victim}")
+            pair = [v for v in (collider, victim) if v in members]
+            if not pair:
+                continue
+            # The member further back (or the only member) carries the contact.
+            vid = max(pair, key=self.ids.index)
+            other = victim if vid == collider else collider
+            self.contacts.seen(t, float(l[self.ids.index(vid)]), vid, other,
+                               sumo=f"{collider} hit {victim}")
         for cut in list(self.pending):
             due = (t >= cut.time - 1e-9 if cut.at is None else
                    cut.behind < len(self.ids) and l[cut.behind] >= cut.at)

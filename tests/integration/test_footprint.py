@@ -158,3 +158,63 @@ def test_a_vehicle_that_crosses_into_the_next_lane_and_returns_is_followed(two_l
     # The shadow follows p across: lane 1 while p reaches into it from lane 0, lane 0 while
     # p, on lane 1, still reaches back into it, none once p is back.
     assert "E_0" in shadows and "E_1" in shadows and shadows[-1] == ""
+
+
+def test_an_overlap_is_one_contact_interval_with_its_peak(two_lanes):
+    """p, on lane 0 beside a truck on lane 1 at the same speed, moves 1.5 m left into the
+    truck for 2 s and back: one ``collision`` interval, with the truck, over those 2 s, and
+    a peak overlap of the closed form (half widths) - (lateral distance of the centres),
+    (0.95 + 1.275) - (3.2 - 1.5) = 0.525 m (p is wholly beside the truck lengthwise)."""
+    from latcosim import config as configuration
+    from latcosim.surroundings import NEARBY_RADIUS, Surroundings
+
+    config = configuration.load({"road": {"net": str(two_lanes), "route": ["E"]},
+                                 "platoon": {"vehicles": 1, "speed": 5.0}}, two_lanes.parent)
+    sim = Simulation(two_lanes, STEP, 1, 0.4)
+    sumo = sim._sumo
+    try:
+        sumo.route.add("r", ["E"])
+        p = config.vehicle
+        for name, width, length in (("car", p.width, p.length), ("lorry", 2.55, 12.0)):
+            sumo.vehicletype.copy("DEFAULT_VEHTYPE", name)
+            sumo.vehicletype.setMaxSpeed(name, 5.0)
+            sumo.vehicletype.setWidth(name, width)
+            sumo.vehicletype.setLength(name, length)
+        sumo.vehicle.add("p", "r", typeID="car", departLane="0", departPos="100",
+                         departSpeed="5")
+        sumo.vehicle.add("t", "r", typeID="lorry", departLane="1", departPos="104",
+                         departSpeed="5")
+        sim.step()
+        sim.take_over(["p", "t"])
+        surroundings = Surroundings(config, ["p"])
+        footprints = Footprints(p.width)
+        sim.watch_nearby(["p"], NEARBY_RADIUS)
+        centre = sumo.lane.getShape("E_0")[0][1]
+        overlap = []
+        for k in range(600):
+            offset = 1.5 if 200 <= k < 400 else 0.0
+            sim.execute_move()
+            x = sumo.vehicle.getPosition("p")[0]
+            sim.move(["p"], np.array([x]), np.array([centre + offset]), np.array([90.0]))
+            footprints.register(sim)
+            sim.step()
+            t = sim.time()
+            overlap.append(p.width / 2 + 1.275 - (sumo.vehicle.getPosition("t")[1] - centre - offset))
+            surroundings.step(sim, t, np.array([x]))
+            if (k + 1) % CHECK_STEPS == 0:
+                footprints.check(sim, ["p"], sim.lanes(["p"]))
+            if (k + 1) % surroundings.contact_steps == 0:
+                surroundings.check_contacts(sim, t, np.array([x]), np.array([x]),
+                                            np.array([centre + offset]), np.array([0.0]),
+                                            others=True)
+    finally:
+        sim.close()
+    rows = surroundings.contacts.finish()
+    assert [(r["vehicle"], r["kind"]) for r in rows] == [("p", "collision")]
+    detail = rows[0]["detail"]
+    peak = float(detail.split("peak overlap ")[1].split(" m")[0])
+    assert "with t," in detail
+    assert peak == pytest.approx(max(overlap), abs=0.006) and peak > 0.4
+    start, end = rows[0]["t"], float(detail.split("until t = ")[1].split(" s")[0])
+    assert start == pytest.approx(2.0 + 2 * STEP, abs=0.06)
+    assert end - start == pytest.approx(2.0, abs=0.06)

@@ -270,3 +270,24 @@ def test_rows_after_leaving_are_skipped_in_pieces():
     assert [(r["t"], r["detail"]) for r in rows] == [
         (T[1], "until t = 0.20 s, l = 42.0 m (0.10 s), max |e_lat| 1.30 m"),
         (T[11], "until t = 1.10 s, l = 51.0 m (0.00 s), max |e_lat| 1.01 m")]
+
+
+def test_contacts_are_intervals_with_their_peak_and_sumos_word():
+    from latcosim.events import ContactIntervals
+
+    log = ContactIntervals(gap=0.075)
+    for k in range(10):                      # 0.00 .. 0.45 s, every 0.05 s
+        t = 0.05 * k
+        log.seen(t, 10.0 + t, "v3", "truck_1", overlap=0.1 + 0.02 * k)
+        if k == 4:
+            log.seen(t, 10.0 + t, "v3", "truck_1", sumo="truck_1 hit v3")
+        log.close_stale(t)
+    log.close_stale(0.6)                     # 0.15 s later: over
+    log.seen(1.0, 11.0, "v3", "truck_1", overlap=0.05)   # a second contact, never SUMO's
+    rows = log.finish()
+    assert [r["t"] for r in rows] == [0.0, 1.0]
+    assert rows[0]["detail"] == ("until t = 0.45 s, l = 10.4 m (0.45 s), with truck_1, "
+                                 "peak overlap 0.28 m, SUMO: truck_1 hit v3")
+    assert rows[1]["detail"].endswith("peak overlap 0.05 m, not reported by SUMO")
+    assert {r["kind"] for r in rows} == {"collision"}
+    assert log.peak == {"v3": pytest.approx(0.28)}
