@@ -68,12 +68,32 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
         "off_lane_checks": {v: int(n) for g in groups
                             for v, n in zip(g.platoon.ids, g.platoon.off_lane) if n},
         "window": parts[0]["window"],
+        "contacts": contact_summary(events),
+        "negative_clearance": {v: float(c) for g in groups for v, c in
+                               g.platoon.clearance.items() if c < 0.0},
         "string_stable": ({"e_lat": all(v["e_lat"] for v in verdicts),
                            "e": all(v["e"] for v in verdicts)} if verdicts else None),
     }
     if len(platoons) > 1:
         meta["platoons"] = platoons
     return Results(_concat(paths), trajectory, errors, summary, meta, events)
+
+
+def contact_summary(events: pd.DataFrame) -> dict:
+    """The run's contacts (``collision`` intervals): how many, how many SUMO did not report,
+    and per platoon vehicle the count and the peak overlap [m] (None if only SUMO saw it)."""
+    rows = events[events["kind"] == "collision"]
+    vehicles: dict[str, dict] = {}
+    for vid, detail in zip(rows["vehicle"], rows["detail"]):
+        entry = vehicles.setdefault(vid, {"count": 0, "peak_overlap_m": None})
+        entry["count"] += 1
+        if "peak overlap " in detail:
+            peak = float(detail.split("peak overlap ")[1].split(" m")[0])
+            entry["peak_overlap_m"] = max(entry["peak_overlap_m"] or 0.0, peak)
+    return {"count": int(len(rows)),
+            "not_reported_by_sumo": int(rows["detail"].fillna("").str.contains(
+                "not reported by SUMO").sum()),
+            "vehicles": vehicles}
 
 
 def _chain(tables: list) -> LazyTable:

@@ -274,9 +274,27 @@ def plot_l2_norms(summary: pd.DataFrame, meta: dict[str, Any], out: Path) -> Pat
                                 fontsize=7, color="red" if value >= 1.0 else "black")
         verdict = _verdict(meta, output) or "verdict unknown"
         ax.set_title(f"{OUTPUT_NAMES[output]}: {verdict} (ratios above the bars)", fontsize=10)
+        _mark_contacts(ax, summary, column, meta)
     strategy = _strategy(meta)
     fig.suptitle("L2 norms per vehicle" + (f" | {strategy}" if strategy else ""))
     return _save(fig, out)
+
+
+def _mark_contacts(ax: Any, summary: pd.DataFrame, column: str, meta: dict[str, Any]) -> None:
+    """Write "contact" (peak overlap) and negative clearances above the bars of the vehicles
+    whose bodies overlapped another vehicle's."""
+    contacts = (meta.get("contacts") or {}).get("vehicles", {})
+    negative = meta.get("negative_clearance") or {}
+    for vid, i, height in zip(summary["vehicle"], summary["index"], summary[column]):
+        notes = []
+        if vid in contacts:
+            peak = contacts[vid]["peak_overlap_m"]
+            notes.append(f"contact {peak:.2f} m" if peak is not None else "contact")
+        if vid in negative:
+            notes.append(f"clearance {negative[vid]:.2f} m")
+        if notes:
+            ax.annotate("\n".join(notes), (int(i), float(height)), textcoords="offset points",
+                        xytext=(0, 10), ha="center", va="bottom", fontsize=7, color="red")
 
 
 def _save(fig: Any, out: Path) -> Path:

@@ -183,6 +183,17 @@ class Results:
         if off_road:
             lines.append(f"off-road (|e_lat| > simulation.off_road_distance, or off SUMO's "
                          f"lanes for 1 s): {', '.join(off_road)}")
+        contacts = self.meta.get("contacts") or {}
+        if contacts.get("count"):
+            worst = ", ".join(f"{v} {c['peak_overlap_m']:.2f} m" if c["peak_overlap_m"] is not
+                              None else f"{v}" for v, c in contacts["vehicles"].items())
+            lines.append(f"CONTACTS: {contacts['count']} (collision intervals in events.csv; "
+                         f"{contacts['not_reported_by_sumo']} not reported by SUMO); peak "
+                         f"overlap per vehicle: {worst}")
+        negative = self.meta.get("negative_clearance") or {}
+        if negative:
+            lines.append("NEGATIVE CLEARANCE (bodies overlapping a vehicle alongside): " +
+                         ", ".join(f"{v} {c:.2f} m" for v, c in negative.items()))
         if not self.complete:
             lines.append(f"INCOMPLETE: {self.meta.get('message', '')}")
         return "\n".join(lines)
