@@ -74,6 +74,9 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
         "string_stable": ({"e_lat": all(v["e_lat"] for v in verdicts),
                            "e": all(v["e"] for v in verdicts)} if verdicts else None),
     }
+    if config.vehicle.friction is not None:
+        meta["tyre_saturation_s"] = _merge([{"tyre_saturation": p["saturation"]}
+                                            for p in parts]).get("tyre_saturation", {})
     if len(platoons) > 1:
         meta["platoons"] = platoons
     return Results(_concat(paths), trajectory, errors, summary, meta, events)
@@ -145,7 +148,7 @@ def _grid_pieces(recorder, k: int, grid: np.ndarray):
     rest = sampler.finish()
     if len(rest["l"]):
         yield table(rest)
-EVENT_INPUTS = ["l", "e_lat", "v2v_valid", "sensing_valid"]
+EVENT_INPUTS = ["l", "e_lat", "v2v_valid", "sensing_valid", "tyre_usage"]
 
 
 def _group_tables(config: Config, group: Group, complete: bool, names: list[str]) -> dict:
@@ -156,7 +159,8 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     trajectory = LazyTable(lambda: recorder.frames(TRAJECTORY_COLUMNS, names, PIECE_STEPS))
     lane_width = getattr(group.path, "lane_width", 3.2)
     inputs = [c for c in EVENT_INPUTS if c in recorder.names]
-    logged, fallback = list(group.platoon.events) + group.surroundings.contacts.finish(), {}
+    logged = list(group.platoon.events) + group.surroundings.contacts.finish()
+    fallback, saturation = {}, {}
     for k, vid in enumerate(recorder.ids):
         stream = VehicleEvents(vid, lane_width, config.vehicle.width, config.simulation.step)
         for log in recorder.frames([], inputs, PIECE_STEPS, [k]):
@@ -165,11 +169,13 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
         logged += rows
         for kind, value in seconds.items():
             fallback.setdefault(kind, {})[vid] = value
+        if "tyre_usage" in inputs:
+            saturation[vid] = round(stream.saturated * config.simulation.step, 3)
     events = events_table(logged, pd.DataFrame(), lane_width, config.vehicle.width)
     start, end = group.plan.window
     empty = {"trajectory": trajectory, "events": events, "errors": pd.DataFrame(),
              "summary": pd.DataFrame(), "window": {"start": start, "end": start},
-             "platoons": [], "fallback": fallback}
+             "platoons": [], "fallback": fallback, "saturation": saturation}
     if recorder.steps == 0:
         return empty
     left = set(group.platoon.left)
@@ -210,4 +216,5 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     window = {"start": start, "end": end,
               "full_lap": bool(group.plan.closed and complete)}
     return {"trajectory": trajectory, "events": events, "errors": LazyTable(errors_parts),
-            "summary": summary, "window": window, "platoons": platoons, "fallback": fallback}
+            "summary": summary, "window": window, "platoons": platoons, "fallback": fallback,
+            "saturation": saturation}

@@ -416,6 +416,15 @@ def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool =
         data["road"] = data.pop("scenario")
     data.setdefault("output", {}).setdefault("directory", OutputConfig.directory)
     data = resolve_paths(data, Path(base))
+    vehicle_table = data.get("vehicle")
+    if isinstance(vehicle_table, dict) and vehicle_table.get("preset"):
+        from latcosim.vehicle_presets import PRESETS
+
+        name = vehicle_table["preset"]
+        if name not in PRESETS:
+            raise ConfigError(f"unknown vehicle.preset '{name}' (choose one of "
+                              f"{', '.join(PRESETS)})")
+        data["vehicle"] = {**PRESETS[name], **vehicle_table}
     road = data.get("road", {})
     if road.get("sumocfg") and not road.get("net"):
         from latcosim.network import net_of_sumocfg

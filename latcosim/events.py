@@ -6,7 +6,8 @@ vehicle removed to make room for the platoon's insertion), ``member_left`` (a pl
 vehicle SUMO lost), and from the logged columns: ``v2v_fallback`` (an LFP follower without a
 message for its arc length), ``sensing_fallback`` (an FF follower not seeing its
 predecessor), ``lane_departure`` (|e_lat| beyond half the lane width minus half the vehicle
-width). Interval kinds are one row per interval, at its start, with its end in ``detail``.
+width), ``tyre_saturation`` (``tyre_usage`` >= 1, logged with a friction coefficient: an axle
+at or beyond its friction limit; the interval's peak usage in ``detail``). Interval kinds are one row per interval, at its start, with its end in ``detail``.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ class VehicleEvents:
         self.invalid: dict[str, int] = {}     # kind -> invalid samples after the first valid
         self.first: tuple[float, float] | None = None
         self.last: tuple[float, float] | None = None
+        self.saturated = 0  # samples with tyre_usage >= 1
 
     def feed(self, log: pd.DataFrame) -> None:
         """The next piece of the vehicle's log (``t, index, l, e_lat`` and fallback
@@ -58,6 +60,10 @@ class VehicleEvents:
         if self.first is None:
             self.first = (t[0], l[0])
         self._runs("lane_departure", e_lat > self.limit, t, l, e_lat)
+        if "tyre_usage" in log:
+            used = log["tyre_usage"].to_numpy(dtype=float)
+            self.saturated += int(np.count_nonzero(used >= 1.0))
+            self._runs("tyre_saturation", used >= 1.0, t, l, used)
         follower = int(log["index"].iloc[0]) > 1
         for column, kind in FALLBACKS:
             if column not in log or not follower:
@@ -100,6 +106,8 @@ class VehicleEvents:
         detail = f"until t = {t1:.2f} s, l = {l1:.1f} m ({t1 - t0:.2f} s)"
         if kind == "lane_departure":
             detail += f", max |e_lat| {peak:.2f} m"
+        elif kind == "tyre_saturation":
+            detail += f", peak tyre usage {peak:.2f}"
         self.rows.append({"t": t0, "l": l0, "vehicle": self.vehicle, "kind": kind,
                           "detail": detail})
 

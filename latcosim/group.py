@@ -146,10 +146,13 @@ class Group:
         distance = np.abs(track.e_lat)
         platoon.off_road |= distance > self.config.simulation.off_road_distance
         self.wide = distance > WIDE_FRACTION * self.path.lane_width
+        columns = command.columns
+        if p.friction is not None:
+            columns = {**columns, "tyre_usage": vehicle.tyre_usage(state, steer, vx, p)}
         self.recorder.record(t, {
             "x": x, "y": y, "heading": psi, "speed": vx, "steer": steer, "l": track.l,
             "e_lat": track.e_lat, "e_heading": e_heading, "vy": vy, "r": r,
-            "off_road": platoon.off_road, **command.columns}, platoon.rows)
+            "off_road": platoon.off_road, **columns}, platoon.rows)
         platoon.l = track.l
         # First-order hold: the steering ramps over the step with the slope of the last two
         # commands (clipped at the end of the step to the steering limit).

@@ -1,4 +1,6 @@
-"""Planar dynamic bicycle model with linear tyres, vectorised over vehicles.
+"""Planar bicycle models, vectorised over vehicles: the dynamic bicycle with linear tyres
+(the paper's, the default), the same with Fiala tyres and a friction limit, and the
+kinematic bicycle (rolling without slip, for low speed).
 
 State per vehicle, in the global frame of the SUMO network:
 ``X, Y`` position of the centre of gravity [m], ``psi`` yaw angle [rad, counter-clockwise from
@@ -13,6 +15,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from latcosim import tyres as tyre_models
 
 X, Y, PSI, VY, R = range(5)
 
@@ -43,6 +47,19 @@ class BicycleParameters:
         vehicle_param.pb.txt``) gives a steering-wheel limit of 8.203 rad at a steering ratio
         of 16 and, consistently, a minimum turning radius of 5.05 m at its 2.845 m wheelbase;
         with Table I's a + b = 2.85 m the path's tightest radius is 5.06 m.
+    model : str
+        ``"dynamic"`` (dynamic bicycle, the paper's) or ``"kinematic"`` (rolling without
+        slip: ``r = vx tan(delta) / (a + b)``, ``vy = b r``; for low speed).
+    tyres : str
+        Dynamic model's tyres: ``"linear"`` (the paper's) or ``"fiala"`` (brush model,
+        saturating at ``friction`` times the static axle load, :mod:`latcosim.tyres`).
+    friction : float or None
+        Tyre-road friction coefficient mu (about 0.9 dry asphalt, 0.5 wet); needed by Fiala
+        tyres. With it the log gets ``tyre_usage`` (share of the friction the more loaded
+        axle uses; >= 1: saturated) and ``tyre_saturation`` events; None (default): neither.
+    preset : str
+        Name of the published parameter set the values came from
+        (:mod:`latcosim.vehicle_presets`); explicit keys override it.
     """
 
     mass: float = 1896.0
@@ -55,8 +72,24 @@ class BicycleParameters:
     length: float = 4.9
     width: float = 1.9
     max_steer: float = 0.5127
+    model: str = "dynamic"
+    tyres: str = "linear"
+    friction: float | None = None
+    preset: str = ""
 
     def __post_init__(self):
+        if self.model not in MODELS:
+            raise ValueError(f"vehicle.model must be one of {MODELS}, got '{self.model}'")
+        if self.tyres not in TYRES:
+            raise ValueError(f"vehicle.tyres must be one of {TYRES}, got '{self.tyres}'")
+        if self.friction is not None and not (math.isfinite(self.friction)
+                                              and 0.0 < self.friction <= 2.0):
+            raise ValueError(f"vehicle.friction must be in (0, 2], got {self.friction}")
+        if self.tyres == "fiala" and self.friction is None:
+            raise ValueError("vehicle.tyres = 'fiala' needs vehicle.friction (e.g. 0.9 on dry "
+                             "asphalt, 0.5 on a wet road)")
+        if self.tyres != "linear" and self.model == "kinematic":
+            raise ValueError("vehicle.model = 'kinematic' has no tyres: drop vehicle.tyres")
         for name in ("mass", "yaw_inertia", "cornering_front", "cornering_rear",
                      "cg_to_front_axle", "cg_to_rear_axle", "length", "width", "max_steer"):
             if not getattr(self, name) > 0.0:
@@ -68,6 +101,18 @@ class BicycleParameters:
             raise ValueError("vehicle.front_overhang must not be negative")
         if self.cg_to_front_axle + self.front_overhang > self.length:
             raise ValueError("vehicle.length must cover cg_to_front_axle + front_overhang")
+
+    @property
+    def axle_loads(self) -> tuple[float, float]:
+        """Static normal loads of the front and rear axle [N]."""
+        weight = self.mass * tyre_models.GRAVITY
+        return weight * self.cg_to_rear_axle / self.wheelbase, \
+            weight * self.cg_to_front_axle / self.wheelbase
+
+    @property
+    def standard(self) -> bool:
+        """The paper's model: dynamic bicycle with linear tyres."""
+        return self.model == "dynamic" and self.tyres == "linear"
 
     @property
     def wheelbase(self) -> float:
@@ -88,6 +133,9 @@ class BicycleParameters:
         )
 
 
+MODELS = ("dynamic", "kinematic")
+TYRES = ("linear", "fiala")
+
 MIN_DYNAMIC_SPEED = 1.0
 """Below this speed [m/s] the tyre slip angles are ill-defined; the kinematic model is used."""
 
@@ -97,13 +145,48 @@ here the lateral velocity and yaw rate blend linearly from kinematic to dynamic,
 slowing for a red light changes model without a jump."""
 
 
+def tyre_forces(vy, r, delta, vx, p: BicycleParameters):
+    """Lateral axle forces ``(front, rear)`` [N] (front in the wheel frame) and slip angles
+    ``(alpha_f, alpha_r)`` [rad]. Linear tyres use the small-angle slips of the paper's
+    model; Fiala tyres the exact ones, ``alpha_f = delta - atan((vy + a r)/vx)``."""
+    a, b = p.cg_to_front_axle, p.cg_to_rear_axle
+    v = np.maximum(vx, MIN_DYNAMIC_SPEED)
+    if p.tyres == "linear":
+        alpha_f, alpha_r = delta - (vy + a * r) / v, -(vy - b * r) / v
+        return p.cornering_front * alpha_f, p.cornering_rear * alpha_r, alpha_f, alpha_r
+    alpha_f = delta - np.arctan((vy + a * r) / v)
+    alpha_r = -np.arctan((vy - b * r) / v)
+    load_f, load_r = p.axle_loads
+    return (tyre_models.fiala_force(alpha_f, p.cornering_front, p.friction, load_f),
+            tyre_models.fiala_force(alpha_r, p.cornering_rear, p.friction, load_r),
+            alpha_f, alpha_r)
+
+
+def tyre_usage(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, p: BicycleParameters):
+    """Share of the friction ``p.friction`` the more used axle takes [-] (>= 1: saturated;
+    see :func:`latcosim.tyres.usage`). The kinematic model's forces are those its motion
+    needs: ``m vx r`` split over the axles by the static loads."""
+    load_f, load_r = p.axle_loads
+    vy, r = state[:, VY], state[:, R]
+    if p.model == "kinematic":
+        total = p.mass * vx * r
+        front = total * p.cg_to_rear_axle / p.wheelbase / np.cos(delta)
+        rear = total * p.cg_to_front_axle / p.wheelbase
+        return np.maximum(np.abs(front) / (p.friction * load_f),
+                          np.abs(rear) / (p.friction * load_r))
+    front, rear, alpha_f, alpha_r = tyre_forces(vy, r, delta, vx, p)
+    kind = p.tyres
+    return np.maximum(
+        tyre_models.usage(front, alpha_f, p.cornering_front, p.friction, load_f, kind),
+        tyre_models.usage(rear, alpha_r, p.cornering_rear, p.friction, load_r, kind))
+
+
 def derivative(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, p: BicycleParameters):
     """Time derivative of the state (n x 5) for steering ``delta`` and speed ``vx`` (n,)."""
     psi, vy, r = state[:, PSI], state[:, VY], state[:, R]
     a, b = p.cg_to_front_axle, p.cg_to_rear_axle
-    v = np.maximum(vx, MIN_DYNAMIC_SPEED)
-    force_front = p.cornering_front * (delta - (vy + a * r) / v) * np.cos(delta)
-    force_rear = p.cornering_rear * (-(vy - b * r) / v)
+    force_front, force_rear, _, _ = tyre_forces(vy, r, delta, vx, p)
+    force_front = force_front * np.cos(delta)
     cos, sin = np.cos(psi), np.sin(psi)
     out = np.empty_like(state)
     out[:, X] = vx * cos - vy * sin
@@ -156,8 +239,11 @@ def step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float, p: Bic
     have intermediate stages; stages 2 and 3 share their steering angle (the middle of the
     sub-step). Below :data:`FULL_DYNAMIC_SPEED` the step of the kinematic model (rolling
     without slip) is blended in, alone below :data:`MIN_DYNAMIC_SPEED`: a standing vehicle
-    does not move.
+    does not move. Other models than the paper's (``p.standard`` false) take
+    :func:`general_step`.
     """
+    if not p.standard:
+        return general_step(state, delta, vx, dt, p, steer_rate)
     start_state = state
     slowest = float(vx.min()) if len(vx) else MIN_DYNAMIC_SPEED
     n = _substeps(slowest, dt, p)
@@ -202,6 +288,33 @@ def step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float, p: Bic
                     0.0, 1.0)[:, None]
         state[slow] = w * state[slow] + (1.0 - w) * kinematic
     return state
+
+
+def general_step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float,
+                 p: BicycleParameters, steer_rate: np.ndarray | float = 0.0):
+    """:func:`step` for any model: the kinematic model's midpoint steps (sub-stepped like
+    the dynamic model), or RK4 of :func:`derivative` (Fiala tyres) with the same sub-steps
+    and low-speed blending as the paper's model."""
+    slowest = float(vx.min()) if len(vx) else MIN_DYNAMIC_SPEED
+    n = _substeps(slowest, dt, p)
+    h = dt / n
+    rate = np.broadcast_to(np.asarray(steer_rate, float), delta.shape)
+    if p.model == "kinematic":
+        out = state
+        for j in range(n):
+            out = _kinematic_step(out, delta + rate * (j * h), rate, vx, h, p)
+        return out
+    out = state
+    for j in range(n):
+        start = delta + rate * (j * h)
+        out = rk4(lambda s, tau, start=start: derivative(s, start + rate * tau, vx, p), out, h)
+    if slowest < FULL_DYNAMIC_SPEED:
+        slow = vx < FULL_DYNAMIC_SPEED
+        kinematic = _kinematic_step(state[slow], delta[slow], rate[slow], vx[slow], dt, p)
+        w = np.clip((vx[slow] - MIN_DYNAMIC_SPEED) / (FULL_DYNAMIC_SPEED - MIN_DYNAMIC_SPEED),
+                    0.0, 1.0)[:, None]
+        out[slow] = w * out[slow] + (1.0 - w) * kinematic
+    return out
 
 
 _cached: tuple = (None, None, None)
