@@ -93,19 +93,16 @@ class Run:
         if self._results is not None:
             return getattr(self._results, name)
         if name not in self._tables:
-            file = self.directory / f"{name}.csv"
-            if not file.is_file():
-                parquet = file.with_suffix(".parquet")
-                if parquet.is_file():
-                    self._tables[name] = pd.read_parquet(parquet)
-                    return self._tables[name]
-                if name == "events":
-                    self._tables[name] = pd.DataFrame(
-                        columns=["t", "l", "vehicle", "kind", "detail"])
-                    return self._tables[name]
-                raise LatcosimError(f"{self.directory} lacks {name}.csv: give the folder of "
-                                    "a latcosim run")
-            self._tables[name] = pd.read_csv(file, low_memory=False)
+            from latcosim.exports import read_table, table_file
+
+            if name == "events" and not table_file(self.directory, name).is_file():
+                self._tables[name] = pd.DataFrame(columns=["t", "l", "vehicle", "kind",
+                                                           "detail"])
+            else:
+                try:
+                    self._tables[name] = read_table(self.directory, name)
+                except FileNotFoundError as exc:
+                    raise LatcosimError(f"{exc}: give the folder of a latcosim run") from None
         return self._tables[name]
 
     summary = property(lambda self: self._table("summary"), doc="Per-vehicle L2 norms.")

@@ -16,6 +16,7 @@ import pandas as pd
 from latcosim import config as configuration
 from latcosim.analysis import analyze
 from latcosim.exceptions import LatcosimError
+from latcosim.exports import read_table, table_file
 from latcosim.linear_platoon import predecessor_arrays, predecessors_after_leaving, simulate
 from latcosim.metrics import summarise
 
@@ -28,12 +29,13 @@ def check(results: Path) -> dict:
     """Compare a results folder with the theory; returns the report (also written to disk)."""
     results = Path(results)
     for name in ("config.toml", "path.csv", "summary.csv", "meta.json"):
-        if not (results / name).is_file():
+        if not table_file(results, name.removesuffix(".csv")).is_file() and not (
+                results / name).is_file():
             raise LatcosimError(f"{results} lacks {name}: give the folder of a latcosim run")
     config = configuration.load_file(results / "config.toml")
     meta = json.loads((results / "meta.json").read_text())
-    measured = pd.read_csv(results / "summary.csv")
-    path = pd.read_csv(results / "path.csv")
+    measured = read_table(results, "summary")
+    path = read_table(results, "path")
     gains, vx = config.controller, config.platoon.speed
     if gains.strategy not in ("ff", "lfp"):
         raise LatcosimError(f"latcosim check compares ff and lfp runs with their linear model; "
@@ -47,7 +49,7 @@ def check(results: Path) -> dict:
         raise LatcosimError(f"{results} holds {measured['platoon'].nunique()} platoons: "
                             "check compares a run of one platoon with the theory")
     names = dict(zip(measured["index"], measured["vehicle"]))
-    errors = pd.read_csv(results / "errors.csv")
+    errors = read_table(results, "errors")
     vehicles = config.platoon.vehicles
     relinked = _relinks(results, errors, vehicles)
     before = predecessor_arrays(relinked, l)
@@ -111,14 +113,13 @@ def _relinks(results: Path, errors: pd.DataFrame, vehicles: int) -> dict:
     """Followers re-linked to an earlier member after a member left (``member_left``
     events): ``index -> [(l_from, predecessor), ...]``, the switch at the follower's arc
     length when its predecessor left."""
-    events_file = results / "events.csv"
-    if not events_file.is_file():
+    if not table_file(results, "events").is_file():
         return {}
-    events = pd.read_csv(events_file)
+    events = read_table(results, "events")
     events = events[events["kind"] == "member_left"]
     if events.empty:
         return {}
-    trajectory = pd.read_csv(results / "trajectory.csv", usecols=["t", "vehicle", "index", "l"])
+    trajectory = read_table(results, "trajectory", columns=["t", "vehicle", "index", "l"])
     index_of = dict(zip(trajectory["vehicle"], trajectory["index"]))
     left_at = {int(index_of[v]): float(t) for v, t in zip(events["vehicle"], events["t"])
                if v in index_of}

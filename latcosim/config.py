@@ -237,15 +237,25 @@ class OutputConfig:
         Spacing of the common arc-length grid of ``errors.csv`` [m].
     figures : bool
         Also write the figures (``latcosim plot``) into ``directory/figures``.
+    format : str
+        Table files: ``"csv"`` (the contract) or ``"parquet"`` (the same tables and
+        columns, typed, as ``.parquet`` files).
+    fcd : bool
+        Also write ``fcd.xml``: the platoon vehicles in SUMO's fcd-export format (front
+        bumper, angle, lane, lane position, plus latcosim's columns) for SUMO's tools.
     """
 
     directory: str = "results/run"
     grid_spacing: float = 0.1
     figures: bool = False
+    format: str = "csv"
+    fcd: bool = False
 
     def __post_init__(self):
         if not self.grid_spacing > 0.0:
             raise ValueError("output.grid_spacing must be positive [m]")
+        if self.format not in ("csv", "parquet"):
+            raise ValueError(f"output.format must be csv or parquet, got '{self.format}'")
 
 
 @dataclass(frozen=True)

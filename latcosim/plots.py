@@ -30,11 +30,11 @@ _REQUIRED = ("path.csv", "trajectory.csv", "errors.csv", "summary.csv")
 
 
 def _read_csv(results_dir: Path, name: str) -> pd.DataFrame:
-    """Read one table of a results folder, raising a clear error if it is missing."""
-    file = results_dir / name
-    if not file.is_file():
-        raise FileNotFoundError(f"results folder {results_dir} lacks {name} (expected {file})")
-    return pd.read_csv(file, low_memory=False)
+    """Read one table (``name.csv`` or ``name.parquet``) of a results folder, raising a clear
+    error if it is missing."""
+    from latcosim.exports import read_table
+
+    return read_table(results_dir, name.removesuffix(".csv"))
 
 
 def _read_meta(results_dir: Path) -> dict[str, Any]:

@@ -155,12 +155,26 @@ class Results:
             directory.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise LatcosimError(f"cannot create results folder {directory}: {exc.strerror}") from None
-        self.path.to_csv(directory / "path.csv", index=False)
-        write_csv(_parts(self._trajectory), directory / "trajectory.csv")
-        write_csv(_parts(self._errors), directory / "errors.csv")
-        self.summary.to_csv(directory / "summary.csv", index=False)
-        if self.events is not None:
-            self.events.to_csv(directory / "events.csv", index=False)
+        output = self.meta.get("config", {}).get("output", {})
+        if output.get("format", "csv") == "parquet":
+            from latcosim.exports import write_parquet
+
+            for name, table in (("path", self.path), ("trajectory", self._trajectory),
+                                ("errors", self._errors), ("summary", self.summary),
+                                ("events", self.events)):
+                if table is not None:
+                    write_parquet(_parts(table), directory / f"{name}.parquet")
+        else:
+            self.path.to_csv(directory / "path.csv", index=False)
+            write_csv(_parts(self._trajectory), directory / "trajectory.csv")
+            write_csv(_parts(self._errors), directory / "errors.csv")
+            self.summary.to_csv(directory / "summary.csv", index=False)
+            if self.events is not None:
+                self.events.to_csv(directory / "events.csv", index=False)
+        if output.get("fcd"):
+            from latcosim.exports import write_fcd
+
+            write_fcd(self.trajectory, self.meta, directory / "fcd.xml")
         (directory / "meta.json").write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
         (directory / "config.toml").write_bytes(tomli_w.dumps(self.meta["config"]).encode())
         return directory
