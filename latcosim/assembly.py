@@ -53,8 +53,12 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
                  "curvature_range": [float(path.curve.curvature.min()),
                                      float(path.curve.curvature.max())],
                  **(path.report.to_dict() if path.report is not None else {})},
+        "lane_changes": [{**change, **({"group": k + 1} if several else {})}
+                         for k, g in enumerate(groups) for change in g.path.lane_changes],
         "initial_conditions": {
             "l0": [float(v) for g in groups for v in g.plan.l0],
+            "spacing": [g.config.platoon.initial_spacing(g.config.vehicle.length)
+                        for g in groups],
             "description": "C.G.s on the desired path, heading along it, vy = r = 0, "
                            "SUMO speed = platoon.speed; spacing C.G. to C.G. along the path",
         },

@@ -68,12 +68,21 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", nargs="?", type=Path, help="TOML config file")
     run.add_argument("--net", type=Path, help="SUMO .net.xml (quick run without a config)")
     run.add_argument("--route", help='edges of the desired path, e.g. "E1 E2 E3"')
-    run.add_argument("--lane", type=int, default=0, help="lane index on the route (default 0)")
+    run.add_argument("--route-file", type=Path,
+                     help="a SUMO route file (.rou.xml) holding the route (with --route-id)")
+    run.add_argument("--route-id", help="id of a route, vehicle, flow or trip in --route-file")
+    run.add_argument("--from", dest="from_edge", metavar="EDGE",
+                     help="first edge: SUMO's router finds the route to --to")
+    run.add_argument("--to", dest="to_edge", metavar="EDGE", help="last edge (with --from)")
+    run.add_argument("--lane", type=_lane, default=0,
+                     help="preferred lane: index (0 = rightmost, the default), right or left")
     run.add_argument("--strategy", choices=tuple(STRATEGIES),
                      help=f"control law: {', '.join(STRATEGIES)}")
     run.add_argument("--vehicles", type=int, help="platoon size, leader included")
     run.add_argument("--speed", type=float, help="platoon speed [m/s]")
-    run.add_argument("--gap", type=float, help="spacing between vehicles' C.G.s [m] (default 20)")
+    run.add_argument("--gap", type=float,
+                     help="spacing between vehicles' C.G.s [m] (platoon.spacing; default: "
+                          "20 m or a 1.6 s time gap at --speed, whichever is larger)")
     run.add_argument("--out", type=Path, help="results folder (overrides output.directory)")
     run.add_argument("--set", dest="overrides", action="append", default=[],
                      metavar="KEY=VALUE", help="override a config key, e.g. platoon.vehicles=12")
@@ -175,13 +184,47 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _lane(text: str) -> int | str:
+    """``--lane``: an index or right/left."""
+    if text in ("right", "left"):
+        return text
+    try:
+        index = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a lane index, right or left, got '{text}'")
+    if index < 0:
+        raise argparse.ArgumentTypeError(f"a lane index is not negative, got {index}")
+    return index
+
+
+ROUTE_OPTIONS = ("route", "route_file", "route_id", "from_edge", "to_edge")
+
+
 def _quick_config(args) -> dict:
     """Raw config of a run given by options instead of a file."""
-    needed = ("route", "strategy", "vehicles", "speed") + (() if args.sumocfg else ("net",))
+    needed = ("strategy", "vehicles", "speed") + (() if args.sumocfg else ("net",))
     missing = [f"--{name}" for name in needed if getattr(args, name) is None]
+    forms = {"--route": args.route is not None,
+             "--route-file/--route-id": args.route_file is not None or args.route_id is not None,
+             "--from/--to": args.from_edge is not None or args.to_edge is not None}
+    if sum(forms.values()) > 1:
+        raise LatcosimError(f"give one of {', '.join(k for k, v in forms.items() if v)}")
+    if not any(forms.values()):
+        missing.insert(0, "--route (or --route-file/--route-id, or --from/--to)")
     if missing:
         raise LatcosimError(f"give a config file, or all of {', '.join(missing)}")
-    road = {"route": args.route.split(), "lane": args.lane}
+    if forms["--route-file/--route-id"] and (args.route_file is None or args.route_id is None):
+        raise LatcosimError("--route-file and --route-id go together: give both")
+    if forms["--from/--to"] and (args.from_edge is None or args.to_edge is None):
+        raise LatcosimError("--from and --to go together: give both")
+    road: dict = {"lane": args.lane}
+    if args.route is not None:
+        road["route"] = args.route.split()
+    if args.route_file is not None:
+        road["route_file"] = str(args.route_file.resolve())
+        road["route_id"] = args.route_id
+    if args.from_edge is not None:
+        road["from_edge"], road["to_edge"] = args.from_edge, args.to_edge
     if args.net is not None:
         road["net"] = str(args.net)
     if args.sumocfg is not None:
@@ -207,8 +250,8 @@ def _run(args) -> int:
     if args.out is not None:
         overrides.append(f"output.directory={str(args.out.resolve())!r}")
     if args.config is not None:
-        if args.net is not None or args.route is not None:
-            raise LatcosimError("give either a config file or --net/--route, not both")
+        if args.net is not None or any(getattr(args, k) is not None for k in ROUTE_OPTIONS):
+            raise LatcosimError("give either a config file or --net and a route, not both")
         config = configuration.load_file(args.config, overrides)
     else:
         config = configuration.load(_quick_config(args), Path.cwd(), overrides)

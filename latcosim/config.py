@@ -18,7 +18,8 @@ from pathlib import Path
 from controllers.gains import ControllerGains
 from latcosim.channel import ChannelConfig, SensingConfig
 from latcosim.config_tables import CutIn, Flow, PlatoonEntry, Removal
-from latcosim.exceptions import ConfigError
+from latcosim.exceptions import ConfigError, LatcosimError
+from latcosim.lanes import parse_lane
 from latcosim.network import LaneChange
 from latcosim.vehicle import BicycleParameters
 
@@ -42,11 +43,22 @@ class RoadConfig:
     route : tuple of str
         Edges of the desired path; a route whose last edge leads back to its first is a
         circuit, driven lap after lap.
-    lane : int
-        Lane index at the start of the route (0 = rightmost).
+    route_file, route_id : str
+        Alternatively, a SUMO route file and the id of a route, vehicle, flow or trip in it
+        whose edges are the route (a trip is routed by SUMO's router).
+    from_edge, to_edge : str
+        Alternatively, the route's first and last edge: SUMO's router (sumolib, the fastest
+        route for ``simulation.vehicle_class``) finds the edges between.
+    lane : int or str
+        Preferred lane: an index (0 = rightmost), or ``"right"`` / ``"left"`` (the outermost
+        lane allowing the vehicle class). Without ``lane_changes`` the path follows the lane
+        sequence that SUMO's connections allow the class, as near this lane as the route
+        permits, with lane changes placed automatically (see :mod:`latcosim.lanes`); with
+        ``lane_changes``, an index: the lane at the start of the route.
     lane_changes : tuple of LaneChange
         Lane changes of the desired path: ``{edge, pos, length, to_lane}`` or
-        ``{at, length, to_lane}`` with ``at`` the distance along the route [m].
+        ``{at, length, to_lane}`` with ``at`` the distance along the route [m]. Given, they
+        replace the automatic ones.
     polyline : str
         Optional CSV file with columns ``x, y`` [m, network frame]: an explicit desired path
         that replaces the lane-following one (the route still carries the vehicles in SUMO).
@@ -68,7 +80,11 @@ class RoadConfig:
     net: str = ""
     path_file: str = ""
     route: tuple[str, ...] = ()
-    lane: int = 0
+    route_file: str = ""
+    route_id: str = ""
+    from_edge: str = ""
+    to_edge: str = ""
+    lane: int | str = 0
     lane_changes: tuple[LaneChange, ...] = ()
     polyline: str = ""
     allow_crossing: bool = False
@@ -79,7 +95,31 @@ class RoadConfig:
         if self.smoothing_length is not None and not 0.0 < self.smoothing_length <= 200.0:
             raise ValueError("road.smoothing_length must be in (0, 200] m (leave it out to "
                              "adapt it to the network)")
+        parse_lane(self.lane)
+        if bool(self.route_file) != bool(self.route_id):
+            raise ValueError("road.route_file and road.route_id go together (--route-file "
+                             "FILE --route-id ID): give both")
+        if bool(self.from_edge) != bool(self.to_edge):
+            raise ValueError("road.from_edge and road.to_edge go together (--from EDGE --to "
+                             "EDGE): give both")
+        if self.route_file and self.from_edge:
+            raise ValueError("give road.route_file or road.from_edge/to_edge, not both")
+        if isinstance(self.lane, str) and self.lane_changes:
+            raise ValueError("road.lane_changes need road.lane as an index (the start lane)")
 
+
+CAR_CLASSES = ("passenger", "private", "vip", "taxi", "evehicle", "authority", "emergency",
+               "custom1", "custom2")
+"""SUMO vehicle classes of cars, in the order ``simulation.vehicle_class = ""`` tries them."""
+
+SPACING_MINIMUM = 20.0
+"""Smallest default initial spacing [m] (the paper's)."""
+
+SUMO_MIN_GAP = 2.5
+"""SUMO's default minimum gap of a passenger car [m] (vType minGap)."""
+
+SPACING_MARGIN = 1.25
+"""Factor on the secure gap ``time_gap * speed`` in the default spacing."""
 
 CAR_FOLLOWING = ("Krauss", "IDM", "ACC", "CACC")
 """SUMO car-following models an inserted platoon can use."""
@@ -100,8 +140,10 @@ class PlatoonConfig:
         Number of vehicles, leader included.
     speed : float
         Desired speed [m/s] (SUMO's maximum speed of the platoon's vehicle type).
-    spacing : float
-        Initial C.G.-to-C.G. distance between consecutive vehicles [m].
+    spacing : float or None
+        Initial C.G.-to-C.G. distance between consecutive vehicles [m] (``--gap``). Not
+        given: :meth:`initial_spacing`, 20 m or more at speed, so that SUMO can insert the
+        platoon.
     start : float
         Distance of the leader before the start of the measurement window [m].
     source : str
@@ -123,11 +165,18 @@ class PlatoonConfig:
         Number of such platoons one after another on the route (``platoon_1`` leads).
     headway : float
         Distance [m] along the path from a platoon's last C.G. to the next platoon's leader.
+    emergency_insert : bool
+        Insert the platoon even where SUMO's insertion checks would refuse a vehicle (no
+        secure gap, an unprioritised junction within its braking distance, common on city
+        networks): SUMO's ``--emergency-insert``, so SUMO inserts it and brakes it if it
+        must; ``meta.json`` lists such vehicles under ``emergency_insertions``. Applies to
+        inserted platoons without ``road.sumocfg`` (it would change a scenario's own
+        demand); false keeps SUMO's refusals, and the run stops with SUMO's reason.
     """
 
     vehicles: int = 6
     speed: float = 10.0
-    spacing: float = 20.0
+    spacing: float | None = None
     start: float = 10.0
     source: str = "insert"
     vehicle_type: str = ""
@@ -137,6 +186,7 @@ class PlatoonConfig:
     time_gap: float = 1.0
     count: int = 1
     headway: float = 60.0
+    emergency_insert: bool = True
 
     def __post_init__(self):
         if self.count < 1:
@@ -149,8 +199,8 @@ class PlatoonConfig:
             raise ValueError(f"platoon.vehicles must be at least 1, got {self.vehicles}")
         if not self.speed > 0.0:
             raise ValueError(f"platoon.speed must be positive [m/s], got {self.speed}")
-        if not self.spacing > 0.0:
-            raise ValueError(f"platoon.spacing must be positive [m], got {self.spacing}")
+        if self.spacing is not None and not self.spacing > 0.0:
+            raise ValueError(f"platoon.spacing (--gap) must be positive [m], got {self.spacing}")
         if self.start < 0.0:
             raise ValueError(f"platoon.start must not be negative [m], got {self.start}")
         if self.source not in ("insert", "type", "ids"):
@@ -167,6 +217,20 @@ class PlatoonConfig:
                              f"(choose one of {', '.join(CAR_FOLLOWING)})")
         if not self.time_gap > 0.0:
             raise ValueError("platoon.time_gap must be positive [s]")
+
+    def initial_spacing(self, vehicle_length: float) -> float:
+        """The initial C.G.-to-C.G. spacing [m]: ``spacing`` if given, else
+        ``max(20 m, vehicle_length + 2.5 m + 1.25 * time_gap * speed)``.
+
+        SUMO inserts a vehicle at ``speed`` behind another at the same speed only if the
+        gap between them is at least its minimum gap (2.5 m) plus ``time_gap * speed``
+        (Krauss' secure gap at equal speeds); the default keeps 25 % more, and the paper's
+        20 m at its 10 m/s (which the rule gives up to 10 m/s).
+        """
+        if self.spacing is not None:
+            return self.spacing
+        return max(SPACING_MINIMUM, vehicle_length + SUMO_MIN_GAP
+                   + SPACING_MARGIN * self.time_gap * self.speed)
 
 
 @dataclass(frozen=True)
@@ -198,6 +262,9 @@ class SimulationConfig:
         pose, off-centre where its errors say so.
     vehicle_class : str
         SUMO vehicle class of an inserted platoon (the lanes of the route must allow it).
+        Empty (the default): ``passenger``, unless some edge of the route has no lane for
+        passenger cars (a race track open to ``vip`` only), then the first of
+        :data:`CAR_CLASSES` that every route edge allows; the resolved config says which.
     sumo_options : tuple of str
         Further SUMO command-line options, e.g. ``["--tls.all-off", "true"]``.
     """
@@ -211,7 +278,7 @@ class SimulationConfig:
     laps: int = 1
     max_time: float = 0.0
     gui: bool = False
-    vehicle_class: str = "passenger"
+    vehicle_class: str = ""
     sumo_options: tuple[str, ...] = ()
 
     def __post_init__(self):
@@ -276,7 +343,7 @@ class Config:
     platoons: tuple[PlatoonEntry, ...] = ()
 
 
-PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"),
+PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"), ("road", "route_file"),
              ("road", "sumocfg"), ("output", "directory")}
 
 
@@ -288,10 +355,15 @@ def _convert(value, hint, where: str):
             raise ConfigError(f"{where} must be a table")
         return build(hint, value, where)
     if origin in (typing.Union, types.UnionType):
-        options = typing.get_args(hint)
-        if value is None and type(None) in options:
+        options = [o for o in typing.get_args(hint) if o is not type(None)]
+        if value is None and len(options) < len(typing.get_args(hint)):
             return None
-        return _convert(value, next(o for o in options if o is not type(None)), where)
+        for option in options[:-1]:
+            try:
+                return _convert(value, option, where)
+            except ConfigError:
+                pass
+        return _convert(value, options[-1], where)
     if origin is tuple:
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{where} must be a list")
@@ -443,8 +515,15 @@ def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool =
     config = build(Config, data)
     if require_road and not config.road.net:
         raise ConfigError("road.net is missing: give the SUMO network file (or road.sumocfg)")
+    if not config.simulation.vehicle_class:
+        config = dataclasses.replace(config, simulation=dataclasses.replace(
+            config.simulation, vehicle_class=_vehicle_class(config)))
+    if config.road.route_file or config.road.from_edge:
+        config = dataclasses.replace(config, road=dataclasses.replace(
+            config.road, route=_route_of(config)))
     if require_road and not config.road.route and config.platoon.source == "insert":
-        raise ConfigError("road.route is missing: give the route's edges (or road.path_file)")
+        raise ConfigError("road.route is missing: give the route's edges (--route, or "
+                          "--route-file/--route-id, or --from/--to; or road.path_file)")
     from controllers.registry import STRATEGIES
 
     if config.controller.strategy not in STRATEGIES:
@@ -461,6 +540,48 @@ def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool =
             raise ConfigError(f"platoons[{k}].route cannot be combined with road.polyline "
                               "(one explicit desired path): drop one of them")
     return config
+
+
+def _vehicle_class(config: Config) -> str:
+    """``passenger``, or where the route's edges (edges given, or the route file's or the
+    ``from_edge``'s) lack a lane for it, the first of :data:`CAR_CLASSES` they all allow."""
+    road = config.road
+    edges = list(road.route) or [e for e in (road.from_edge, road.to_edge) if e]
+    if not road.net or not (edges or road.route_file):
+        return CAR_CLASSES[0]
+    from latcosim.network import read_network
+    from latcosim.route_sources import route_from_file
+
+    net = read_network(Path(road.net))
+    if road.route_file and not edges:
+        try:
+            edges = list(route_from_file(Path(road.route_file), road.route_id))
+        except LatcosimError:
+            return CAR_CLASSES[0]
+    edges = [net.getEdge(e) for e in edges if net.hasEdge(e)]
+    for name in CAR_CLASSES:
+        if all(any(lane.allows(name) for lane in e.getLanes()) for e in edges):
+            return name
+    return CAR_CLASSES[0]
+
+
+def _route_of(config: Config) -> tuple[str, ...]:
+    """The edges of a route given by a route file or by its first and last edge; a route
+    also given as edges must agree."""
+    from latcosim.network import read_network
+    from latcosim.route_sources import route_between, route_from_file
+
+    road, vehicle_class = config.road, config.simulation.vehicle_class
+    net = read_network(Path(road.net))
+    if road.route_file:
+        edges = route_from_file(Path(road.route_file), road.route_id, net, vehicle_class)
+        given = f"road.route_file's '{road.route_id}'"
+    else:
+        edges = route_between(net, road.from_edge, road.to_edge, vehicle_class)
+        given = f"the route from '{road.from_edge}' to '{road.to_edge}'"
+    if road.route and tuple(road.route) != tuple(edges):
+        raise ConfigError(f"road.route differs from {given}: give one of them")
+    return tuple(edges)
 
 
 def load_file(path: Path, overrides: list[str] = (), require_road: bool = True) -> Config:

@@ -17,8 +17,8 @@ class PlatoonEntry:
     ----------
     route : tuple of str
         Its desired path's edges (empty: ``road.route``).
-    lane : int or None
-        Its lane at the start of the route (None: ``road.lane``).
+    lane : int, str or None
+        Its preferred lane, as ``road.lane`` (None: ``road.lane``).
     lane_changes : tuple of LaneChange or None
         Its lane changes (None: ``road.lane_changes`` on ``road.route``, none on its own
         route).
@@ -29,7 +29,7 @@ class PlatoonEntry:
     """
 
     route: tuple[str, ...] = ()
-    lane: int | None = None
+    lane: int | str | None = None
     lane_changes: tuple[LaneChange, ...] | None = None
     strategy: str = ""
     vehicles: int | None = None

@@ -38,6 +38,7 @@ from latcosim.curvature import drivable_curve, max_curvature
 from latcosim.exceptions import LatcosimError
 from latcosim.fleet import group_configs, labels, platoon_count, vehicle_ids
 from latcosim.formation import (
+    InsertionRefused,
     add_platoon,
     adopt_platoon,
     adopted_state,
@@ -46,6 +47,7 @@ from latcosim.formation import (
     type_id,
 )
 from latcosim.group import Group
+from latcosim.lanes import plan_lanes
 from latcosim.network import read_network, route_polyline
 from latcosim.path import DesiredPath, read_polyline
 from latcosim.platoon import plan
@@ -60,8 +62,7 @@ def build_path(config: Config) -> DesiredPath:
     ``path.report`` and its offset from the drawn lane centre as ``path.lane_offset``."""
     road = config.road
     net = read_network(road.net)
-    polyline = route_polyline(net, list(road.route), road.lane, list(road.lane_changes),
-                              vehicle_class=config.simulation.vehicle_class)
+    polyline, compressed = lane_polyline(net, config)
     if road.polyline:
         x, y, closed = read_polyline(road.polyline, road.allow_crossing)
     else:
@@ -76,7 +77,26 @@ def build_path(config: Config) -> DesiredPath:
     path.lane_width = lane_width
     path.lane_offset = offset
     path.report = report
+    path.lane_changes = [
+        {**change, "source": "config" if road.lane_changes else "automatic",
+         "compressed": change["edge"] in compressed,
+         "l_start": float(path.locate([change["x_start"]], [change["y_start"]])[0]),
+         "l_end": float(path.locate([change["x_end"]], [change["y_end"]])[0])}
+        for change in (() if road.polyline else polyline.changes)]
     return path
+
+
+def lane_polyline(net, config: Config):
+    """The raw polyline of ``config.road``'s route, on the explicit ``road.lane_changes`` if
+    given, else on the lane sequence SUMO's connections allow (:func:`plan_lanes`), and the
+    edges whose change had to be compressed (shorter than its full length)."""
+    road, vehicle_class = config.road, config.simulation.vehicle_class or "passenger"
+    if road.lane_changes:
+        return route_polyline(net, list(road.route), int(road.lane), list(road.lane_changes),
+                              vehicle_class=vehicle_class), ()
+    lanes = plan_lanes(net, list(road.route), road.lane, vehicle_class, config.platoon.speed)
+    return route_polyline(net, list(road.route), lanes.start_lane, list(lanes.changes),
+                          vehicle_class=vehicle_class, entries=lanes.entries), lanes.compressed
 
 
 def run(config: Config, progress: bool = True) -> Results:
@@ -127,13 +147,21 @@ def run(config: Config, progress: bool = True) -> Results:
         if complete and off and config.simulation.stop_off_road:
             complete = False
             message = "stopped: off-road vehicles " + ", ".join(off)
+    except InsertionRefused as refused:
+        sim.close()
+        raise LatcosimError(refused.explained(sim.errors_about(refused.refused))) from None
     finally:
         sumo_version = sim.version()
         sim.close()
     if not groups:
         raise LatcosimError(message or "no platoon was inserted")
-    return assemble(config, groups, complete, message, sumo_version, steps,
-                    time.perf_counter() - wall)
+    results = assemble(config, groups, complete, message, sumo_version, steps,
+                       time.perf_counter() - wall)
+    members = {v for g in groups for v in g.platoon.ids} | {v for g in groups
+                                                          for v in g.platoon.left}
+    results.meta["emergency_insertions"] = [v for v in sim.emergency_insertions()
+                                            if v in members]
+    return results
 
 
 def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPath],
@@ -149,7 +177,7 @@ def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPat
         groups[-1].map_junctions(sim)
         first += g.platoon.count
     sim.step()
-    check_inserted(sim, [v for group in groups for v in group.ids])
+    check_inserted(sim, [v for group in groups for v in group.ids], configs[0])
     if len(groups) > 1:
         for group in groups:
             group.watch_others = True   # contacts between groups

@@ -19,27 +19,98 @@ from latcosim.sumo import Simulation
 TYPE_ID = "latcosim_platoon"
 
 
+KRAUSS_DECEL = 4.5
+"""Deceleration of SUMO's default car type [m/s^2] (the platoon's type copies it)."""
+
+
 def insert_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
                    ids: list[str] | None = None, type_id: str = TYPE_ID) -> Platoon:
     """Add the platoon to SUMO at its planned places, step once and check that SUMO
     inserted every vehicle; returns its model state."""
     platoon = add_platoon(sim, config, path, plan_, ids, type_id)
     sim.step()
-    check_inserted(sim, platoon.ids)
+    check_inserted(sim, platoon.ids, config)
     return platoon
 
 
-def check_inserted(sim: Simulation, ids: list[str]) -> None:
-    """Raise if SUMO did not insert all of ``ids`` in the last step."""
+def _shown(ids: list[str]) -> str:
+    return ", ".join(ids[:5]) + (f" and {len(ids) - 5} more" if len(ids) > 5 else "")
+
+
+def stop_speed(distance: float, time_gap: float, decel: float = KRAUSS_DECEL) -> float:
+    """Highest speed [m/s] from which Krauss stops within ``distance`` [m] (its safe speed
+    ``-b tau + sqrt((b tau)^2 + 2 b d)``)."""
+    bt = decel * time_gap
+    return max(-bt + float(np.sqrt(bt * bt + 2.0 * decel * max(distance, 0.0))), 0.0)
+
+
+class InsertionRefused(LatcosimError):
+    """SUMO did not insert some platoon vehicles. Its own reasons are in its error log,
+    which it writes out when it ends: :meth:`explained` completes the message with them
+    after :meth:`Simulation.close`."""
+
+    def __init__(self, missing: list[str], refused: list[str], junction_speed: float,
+                 config: Config):
+        self.missing, self.refused, self.junction_speed = missing, refused, junction_speed
+        self.config = config
+        super().__init__(self.explained({}))
+
+    def explained(self, reasons: dict[str, str]) -> str:
+        """The one-line message with SUMO's reasons (vehicle id -> SUMO's message)."""
+        pc = self.config.platoon
+        first = next((v for v in self.refused if v in reasons), None)
+        said = f"SUMO: {reasons[first]}" if first else "SUMO refused them, see its log"
+        insist = ("let SUMO insert them anyway with platoon.emergency_insert = true (--set "
+                  "platoon.emergency_insert=true; with road.sumocfg: --set "
+                  "'simulation.sumo_options=[\"--emergency-insert\",\"true\"]')")
+        if (first is None or "junction too close" in reasons[first]) \
+                and self.junction_speed >= 3.0:
+            fix = (f"{insist}, or lower the speed to {np.floor(self.junction_speed):g} m/s "
+                   "(--speed, platoon.speed), at which they can stop before the junction "
+                   "ahead, or start the platoon elsewhere (platoon.start, or another first "
+                   "edge)")
+        else:
+            fix = (f"{insist}, or start the platoon elsewhere (platoon.start, or another "
+                   "first edge), or lower the speed (--speed, platoon.speed)")
+        return f"SUMO could not insert {_shown(self.missing)} ({said}): {fix}"
+
+
+def check_inserted(sim: Simulation, ids: list[str], config: Config) -> None:
+    """Raise if SUMO did not insert all of ``ids`` in the last step, with a fix: a spacing
+    above SUMO's secure gap for vehicles it keeps waiting; for vehicles it refused
+    (:class:`InsertionRefused`, completed with SUMO's reason after it closes), a speed at
+    which they can stop before the end of their lane, or another start."""
     present = sim.present()
     missing = [v for v in ids if v not in present]
-    if missing:
-        shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5
-                                          else "")
-        raise LatcosimError(
-            f"SUMO could not insert {shown}: increase platoon.spacing or platoon.headway, or "
-            "move platoon.start"
-        )
+    if not missing:
+        return
+    pc, length = config.platoon, config.vehicle.length
+    waiting = sim.pending()
+    refused = [v for v in missing if v not in waiting]
+    if refused:
+        speed = min(_junction_speed(sim, v, pc.time_gap) for v in refused)
+        raise InsertionRefused(missing, refused, speed, config)
+    spacing = pc.initial_spacing(length)
+    secure = length + 2.5 + pc.time_gap * pc.speed
+    if spacing < secure:
+        fix = (f"the spacing {spacing:g} m is below SUMO's secure gap at {pc.speed:g} m/s "
+               f"({secure:.1f} m, C.G. to C.G.): give --gap {np.ceil(1.25 * secure):g} "
+               "(platoon.spacing), or leave it out for the default, which follows the speed")
+    else:
+        fix = ("another vehicle is in the way: move the platoon (platoon.start, "
+               "platoon.depart) or give more room (--gap / platoon.spacing, platoon.headway)")
+    raise LatcosimError(f"SUMO could not insert {_shown(missing)} (SUMO keeps them waiting: "
+                        f"no room at their speed behind the vehicle ahead): {fix}")
+
+
+def _junction_speed(sim: Simulation, vehicle_id: str, time_gap: float) -> float:
+    """Speed at which a vehicle asked to depart where :attr:`Simulation.requested` says can
+    stop before the end of its lane (where SUMO's unprioritised junction is)."""
+    place = sim.requested.get(vehicle_id)
+    if place is None:
+        return 1.0
+    distance = sim.lane_length(place.edge, place.lane) - place.pos
+    return stop_speed(distance, time_gap)
 
 
 def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
@@ -50,13 +121,14 @@ def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
     p, n = config.vehicle, len(plan_.l0)
     if type_id not in sim.vehicle_types():
         sim.add_vehicle_type(type_id, p.length, p.width, config.platoon.speed,
-                             config.simulation.sigma, config.simulation.vehicle_class)
+                             config.simulation.sigma,
+                             config.simulation.vehicle_class or "passenger")
     start = path.at(plan_.l0)
     state = np.zeros((n, 5))
     state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI] = start.x, start.y, start.heading
     xf, yf = vehicle.front_bumper(state, p)
     laps = laps_needed(plan_, path.length) if plan_.closed else 0
-    cleared = clear_insertion_area(sim, xf, yf, config.platoon.spacing)
+    cleared = clear_insertion_area(sim, xf, yf, config.platoon.initial_spacing(p.length))
     ids = list(ids) if ids is not None else [f"v{i + 1}" for i in range(n)]
     routes = []
     for i, vid in enumerate(ids):
@@ -70,8 +142,10 @@ def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
             place = sim.road_position(float(point.x), float(point.y))
         edges = vehicle_route(config.road.route, place.edge, plan_.closed, laps)
         routes.append(tuple(edges))
-        sim.add_vehicle(vid, edges[:ROUTE_HORIZON], type_id, place.lane, place.pos,
-                        config.platoon.speed)
+        # At most the lane's speed limit: SUMO would otherwise raise the vehicle's speed
+        # factor to match a faster departure and let it drive above the limits all along.
+        speed = min(config.platoon.speed, sim.lane_speed_limit(place.edge, place.lane))
+        sim.add_vehicle(vid, edges[:ROUTE_HORIZON], type_id, place.lane, place.pos, speed)
     platoon = Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
                       routes=routes)
     for vid in cleared:
@@ -105,6 +179,9 @@ def start_simulation(config: Config, groups: list[Config] | None = None) -> Simu
     file."""
     s, road = config.simulation, config.road
     extra = list(s.sumo_options)
+    if (config.platoon.source == "insert" and config.platoon.emergency_insert
+            and not road.sumocfg and "--emergency-insert" not in extra):
+        extra += ["--emergency-insert", "true"]
     if config.platoon.source == "insert" and config.platoon.car_following != "Krauss":
         files = additional_files(road.sumocfg) + [platoon_type_file(groups or [config])]
         extra += ["--additional-files", ",".join(files)]
@@ -123,10 +200,11 @@ def platoon_type_file(groups: list[Config]) -> str:
     types = []
     for k, config in enumerate(groups):
         p, pc = config.vehicle, config.platoon
+        vehicle_class = config.simulation.vehicle_class or "passenger"
         types.append(
             f'    <vType id="{type_id(k)}" carFollowModel="{pc.car_following}" '
             f'tau="{pc.time_gap}" length="{p.length}" width="{p.width}" maxSpeed="{pc.speed}" '
-            f'sigma="{config.simulation.sigma}" vClass="{config.simulation.vehicle_class}"/>')
+            f'sigma="{config.simulation.sigma}" vClass="{vehicle_class}"/>')
     file.write_text("<additional>\n" + "\n".join(types) + "\n</additional>\n")
     return str(file)
 

@@ -81,7 +81,7 @@ class Group:
         p = config.vehicle
         seed = config.simulation.seed + 1000 * number
         self.controller = make_controller(config.controller, p, index == 1,
-                                          config.platoon.spacing,
+                                          config.platoon.initial_spacing(p.length),
                                           Information(config.v2v, config.sensing, seed, path))
         self.recorder = recorder or Recorder(platoon.ids, labels={"platoon": platoon_numbers,
                                                                   "index": index})

@@ -7,6 +7,7 @@ Positions are in SUMO's network frame [m]. SUMO lane positions are in units of t
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,17 +59,28 @@ class RoutePolyline:
     x: np.ndarray
     y: np.ndarray
     closed: bool
+    changes: tuple[dict, ...] = ()
+    """Every lane change: ``edge``, ``pos``, ``length``, ``from_lane``, ``to_lane`` and the
+    network points of its start and end (``x_start, y_start, x_end, y_end``) [m]."""
 
 
 def read_network(path: Path):
-    """Read a ``.net.xml`` with junction-internal lanes; raise :class:`NetworkError` if unusable."""
-    import sumolib
+    """Read a ``.net.xml`` with junction-internal lanes; raise :class:`NetworkError` if unusable.
 
+    The last networks read are kept (by path and modification time): a run reads its network
+    for the route, the vehicle class and the desired path. Callers must not modify it."""
     path = Path(path)
     if not path.is_file():
         raise NetworkError(f"network file not found: {path} (give the path to a SUMO .net.xml)")
+    return _read_network(str(path.resolve()), path.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=2)
+def _read_network(path: str, modified: int):
+    import sumolib
+
     try:
-        return sumolib.net.readNet(str(path), withInternal=True)
+        return sumolib.net.readNet(path, withInternal=True)
     except Exception as exc:  # noqa: BLE001 - sumolib raises xml.sax and attribute errors of many kinds
         raise NetworkError(f"cannot read SUMO network {path}: {exc}".splitlines()[0]) from None
 
@@ -137,6 +149,23 @@ def _edge_points(edge, lane: int, changes: list[LaneChange], spacing: float):
     return np.array(points), current
 
 
+def _change_points(edge, lane: int, changes: list[LaneChange]) -> list[dict]:
+    """Start and end points of the lane changes on one edge entered on ``lane``."""
+    lanes = edge.getLanes()
+    length = lanes[lane].getLength()
+    out = []
+    for change in sorted(changes, key=lambda c: c.pos):
+        start = _point_at(np.asarray(lanes[lane].getShape(), float), change.pos / length)
+        end = _point_at(np.asarray(lanes[change.to_lane].getShape(), float),
+                        (change.pos + change.length) / length)
+        out.append({"edge": edge.getID(), "pos": change.pos, "length": change.length,
+                    "from_lane": lane, "to_lane": change.to_lane,
+                    "x_start": float(start[0]), "y_start": float(start[1]),
+                    "x_end": float(end[0]), "y_end": float(end[1])})
+        lane = change.to_lane
+    return out
+
+
 def _place(net, edges: list[str], change: LaneChange) -> LaneChange:
     """Turn a lane change given by distance ``at`` along the route into ``edge`` and ``pos``
     (distances from the lengths of lane 0 and of the internal lanes between edges)."""
@@ -156,9 +185,12 @@ def _place(net, edges: list[str], change: LaneChange) -> LaneChange:
     raise NetworkError(f"lane change at {change.at} m lies beyond the route ({start:.0f} m)")
 
 
-def _connection(edge, next_edge, lane: int):
-    """The connection from ``lane`` of ``edge`` to ``next_edge``, keeping the lane index if possible."""
+def _connection(edge, next_edge, lane: int, to_lane: int | None = None):
+    """The connection from ``lane`` of ``edge`` to ``next_edge``: to lane ``to_lane`` if
+    given, else keeping the lane index if possible."""
     options = [c for c in edge.getOutgoing().get(next_edge, []) if c.getFromLane().getIndex() == lane]
+    if to_lane is not None:
+        options = [c for c in options if c.getToLane().getIndex() == to_lane]
     if not options:
         return None
     same = [c for c in options if c.getToLane().getIndex() == lane]
@@ -186,11 +218,15 @@ def route_polyline(
     lane_changes: list[LaneChange],
     spacing: float = 1.0,
     vehicle_class: str | None = None,
+    entries: tuple[int, ...] | None = None,
 ) -> RoutePolyline:
     """Polyline of the desired path along ``edges``, starting on ``lane``.
 
     The path follows lane centres, through junction-internal lanes, and blends between lane
-    centres inside the given lane changes (quintic lateral profile).
+    centres inside the given lane changes (quintic lateral profile). ``entries`` (a
+    :class:`latcosim.lanes.LanePlan`'s) gives the lane each edge is entered on, so each
+    junction is crossed on the planned connection; otherwise the lane index is kept where
+    a connection allows it.
 
     Raises
     ------
@@ -209,6 +245,7 @@ def route_polyline(
         if change.length <= 0.0:
             raise NetworkError(f"lane change on '{change.edge}' needs a positive length")
     parts: list[np.ndarray] = []
+    described: list[dict] = []
     current = lane
     for k, edge_id in enumerate(edges):
         edge = net.getEdge(edge_id)
@@ -224,11 +261,12 @@ def route_polyline(
         for c in changes:
             if not 0 <= c.to_lane < edge.getLaneNumber():
                 raise NetworkError(f"lane change to lane {c.to_lane} on '{edge_id}': no such lane")
+        described += _change_points(edge, current, changes)
         points, current = _edge_points(edge, current, changes, spacing)
         parts.append(points)
         if k + 1 < len(edges):
             nxt = net.getEdge(edges[k + 1])
-            conn = _connection(edge, nxt, current)
+            conn = _connection(edge, nxt, current, entries[k + 1] if entries else None)
             if conn is None:
                 raise NetworkError(
                     f"route is disconnected: no connection from '{edge_id}' lane {current} "
@@ -237,9 +275,9 @@ def route_polyline(
             parts.extend(_via_points(net, conn))
             current = conn.getToLane().getIndex()
     last, first = net.getEdge(edges[-1]), net.getEdge(edges[0])
-    closing = _connection(last, first, current)
+    closing = _connection(last, first, current, lane if entries else None)
     closed = closing is not None and closing.getToLane().getIndex() == lane and len(edges) > 1
     if closed:
         parts.extend(_via_points(net, closing))
     xy = np.vstack(parts)
-    return RoutePolyline(x=xy[:, 0], y=xy[:, 1], closed=closed)
+    return RoutePolyline(x=xy[:, 0], y=xy[:, 1], closed=closed, changes=tuple(described))

@@ -95,6 +95,9 @@ class DesiredPath:
         path is built from a network: :func:`latcosim.cosim.build_path`)."""
         self.report = None
         """The :class:`latcosim.curvature.PathReport` of a path built from a network."""
+        self.lane_changes: list[dict] = []
+        """The lane changes of the path (set when built from a route; see
+        :func:`latcosim.cosim.build_path`)."""
         self.spacing = float(curve.l[1] - curve.l[0])
         n = len(curve.l)
         self.length = n * self.spacing if closed else float(curve.l[-1])

@@ -43,30 +43,31 @@ class Plan:
     closed: bool
 
 
-def offsets(platoon: PlatoonConfig) -> np.ndarray:
+def offsets(platoon: PlatoonConfig, vehicle_length: float) -> np.ndarray:
     """Distance [m] along the path of every vehicle behind the first leader: ``count``
-    platoons of ``vehicles``, ``spacing`` apart, ``headway`` from one platoon's last vehicle
-    to the next one's leader."""
-    n = platoon.vehicles
-    length = (n - 1) * platoon.spacing + platoon.headway
+    platoons of ``vehicles``, their initial spacing apart, ``headway`` from one platoon's
+    last vehicle to the next one's leader."""
+    n, spacing = platoon.vehicles, platoon.initial_spacing(vehicle_length)
+    length = (n - 1) * spacing + platoon.headway
     return (length * np.arange(platoon.count)[:, None]
-            + platoon.spacing * np.arange(n)[None, :]).reshape(-1)
+            + spacing * np.arange(n)[None, :]).reshape(-1)
 
 
 def plan(path: DesiredPath, platoon: PlatoonConfig, vehicle_length: float,
          laps: int = 1) -> Plan:
     """Initial arc lengths, L2 window and end condition for the ``platoon.count`` platoons of
     ``platoon`` on ``path`` (``laps`` laps of a circuit)."""
-    behind = offsets(platoon)
+    behind = offsets(platoon, vehicle_length)
     margin = 2.0
     if path.closed:
         l0 = -platoon.start - behind
         if behind[-1] + platoon.start > path.length - 20.0:
             many = f"{platoon.count} platoons of " if platoon.count > 1 else ""
             raise LatcosimError(
-                f"the platoon ({many}{platoon.vehicles} vehicles, spacing {platoon.spacing} m) "
-                f"is longer than the circuit ({path.length:.0f} m): use fewer vehicles or a "
-                "smaller spacing"
+                f"the platoon ({many}{platoon.vehicles} vehicles, spacing "
+                f"{platoon.initial_spacing(vehicle_length):g} m) is longer than the circuit "
+                f"({path.length:.0f} m): use fewer vehicles (--vehicles, platoon.vehicles) or "
+                "a smaller spacing (--gap, platoon.spacing)"
             )
         return Plan(l0=l0, window=(0.0, laps * path.length),
                     finish=laps * path.length + margin, closed=True)
@@ -81,7 +82,7 @@ def vehicle_route(route: tuple[str, ...], start_edge: str, closed: bool, laps: i
     if start_edge not in route:
         raise LatcosimError(
             f"vehicle would start on '{start_edge}', which is not on the route: "
-            "change platoon.start or platoon.spacing"
+            "change platoon.start or the spacing (--gap, platoon.spacing)"
         )
     k = route.index(start_edge)
     if not closed:

@@ -7,6 +7,8 @@ the network frame, angles are degrees clockwise from north. Callers convert with
 
 from __future__ import annotations
 
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,13 +92,20 @@ class Simulation:
 
             self._sumo, binary = libsumo, "sumo"
         scenario = ["-c", str(sumocfg)] if sumocfg else ["--net-file", str(net)]
+        extra = list(extra or [])
+        self._error_log = None
+        if "--error-log" not in extra:
+            # SUMO's errors (e.g. why it refuses to insert a vehicle) are read back from here.
+            handle, self._error_log = tempfile.mkstemp(prefix="latcosim_sumo_", suffix=".log")
+            os.close(handle)
+            extra += ["--error-log", self._error_log]
         args = [
             binary, *scenario, "--step-length", repr(step), "--seed", str(seed),
             "--lateral-resolution", repr(lateral_resolution),
             "--no-step-log", "true", "--duration-log.disable", "true",
             "--collision.action", "warn", "--time-to-teleport", "-1",
             "--no-warnings", "true",
-        ] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + list(extra or [])
+        ] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + extra
         try:
             self._sumo.start(args)
         except Exception as exc:  # noqa: BLE001 - libsumo and traci raise their own types
@@ -106,6 +115,11 @@ class Simulation:
         self._simulation = self._sumo.simulation
         self._lane_widths: dict[str, float] = {}
         self._watched: set[str] = set()
+        self._closed = False
+        self.errors: list[str] = []
+        """SUMO's warnings and errors, read from its error log when it closes."""
+        self.requested: dict[str, RoadPosition] = {}
+        """Where each vehicle added by :meth:`add_vehicle` was asked to depart."""
 
     @staticmethod
     def version() -> str:
@@ -115,8 +129,46 @@ class Simulation:
         return str(libsumo.getVersion()[1]).removeprefix("SUMO ").strip()
 
     def close(self) -> None:
-        """End the simulation."""
+        """End the simulation (once; a second call does nothing) and keep SUMO's error
+        messages (:meth:`errors_about`): SUMO writes its error log out only when it ends."""
+        if self._closed:
+            return
+        self._closed = True
         self._sumo.close()
+        if self._error_log and Path(self._error_log).is_file():
+            self.errors = Path(self._error_log).read_text(errors="replace").splitlines()
+            Path(self._error_log).unlink(missing_ok=True)
+
+    def errors_about(self, ids: list[str]) -> dict[str, str]:
+        """After :meth:`close`: SUMO's error messages that name one of ``ids`` (the last
+        one for each), without SUMO's ``Error:`` prefix and time stamp."""
+        found: dict[str, str] = {}
+        wanted = set(ids)
+        for line in self.errors:
+            if not line.startswith("Error:") or "'" not in line:
+                continue
+            named = line.split("'")[1]
+            if named in wanted:
+                text = line.removeprefix("Error:").strip()
+                found[named] = text.split(", time=")[0].rstrip(".")
+        return found
+
+    def emergency_insertions(self) -> list[str]:
+        """After :meth:`close`: vehicles SUMO inserted in an emergency situation."""
+        return [line.split("'")[1] for line in self.errors
+                if "inserted in an emergency situation" in line and "'" in line]
+
+    def pending(self) -> set[str]:
+        """Vehicles SUMO still waits to insert."""
+        return set(self._simulation.getPendingVehicles())
+
+    def lane_speed_limit(self, edge: str, lane: int) -> float:
+        """Speed limit of a lane [m/s]."""
+        return float(self._sumo.lane.getMaxSpeed(f"{edge}_{lane}"))
+
+    def lane_length(self, edge: str, lane: int) -> float:
+        """Length of a lane [m] (SUMO's lane length)."""
+        return float(self._sumo.lane.getLength(f"{edge}_{lane}"))
 
     def time(self) -> float:
         """Simulation time [s]."""
@@ -149,6 +201,7 @@ class Simulation:
                           departPos=repr(pos), departSpeed=repr(speed))
         self._vehicle.setLaneChangeMode(vehicle_id, 0)
         self._vehicle.setLateralAlignment(vehicle_id, "arbitrary")
+        self.requested[vehicle_id] = RoadPosition(edge=edges[0], lane=lane, pos=pos)
 
     def present(self) -> set[str]:
         """Ids of the vehicles currently in the simulation."""
