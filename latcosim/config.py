@@ -547,12 +547,15 @@ def _vehicle_class(config: Config) -> str:
     ``from_edge``'s) lack a lane for it, the first of :data:`CAR_CLASSES` they all allow."""
     road = config.road
     edges = list(road.route) or [e for e in (road.from_edge, road.to_edge) if e]
-    if not road.net or not (edges or road.route_file):
+    if not road.net or not Path(road.net).is_file() or not (edges or road.route_file):
         return CAR_CLASSES[0]
     from latcosim.network import read_network
     from latcosim.route_sources import route_from_file
 
-    net = read_network(Path(road.net))
+    try:
+        net = read_network(Path(road.net))
+    except LatcosimError:
+        return CAR_CLASSES[0]  # the run reports the unreadable network when it reads it
     if road.route_file and not edges:
         try:
             edges = list(route_from_file(Path(road.route_file), road.route_id))

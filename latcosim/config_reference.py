@@ -100,8 +100,10 @@ def type_name(hint) -> str:
         item = typing.get_args(hint)[0]
         return f"list of {type_name(item)}" if not dataclasses.is_dataclass(item) else "tables"
     if origin is not None and type(None) in typing.get_args(hint):
-        inner = next(a for a in typing.get_args(hint) if a is not type(None))
-        return f"{type_name(inner)} (optional)"
+        inner = [a for a in typing.get_args(hint) if a is not type(None)]
+        return f"{' or '.join(type_name(a) for a in inner)} (optional)"
+    if origin is not None and origin is not tuple and typing.get_args(hint):
+        return " or ".join(type_name(a) for a in typing.get_args(hint))
     if dataclasses.is_dataclass(hint):
         return "table"
     return {float: "float", int: "integer", bool: "boolean", str: "string"}.get(hint, str(hint))

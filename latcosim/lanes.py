@@ -197,6 +197,11 @@ def plan_lanes(net, edges: list[str], preference: int | str = 0,
             raise NetworkError(f"route edge '{e}' is not in the network (check the edge ids)")
     if not edges:
         raise NetworkError("the route has no edges")
+    first = net.getEdge(edges[0])
+    if isinstance(preference, int) and preference >= first.getLaneNumber():
+        raise NetworkError(
+            f"edge '{edges[0]}' has no lane {preference} (it has {first.getLaneNumber()} lanes):"
+            f" give road.lane (--lane) 0..{first.getLaneNumber() - 1}, right or left")
     info = [_Edge(net.getEdge(e), vehicle_class, preference, speed) for e in edges]
     for edge in info:
         if not edge.allowed:

@@ -100,9 +100,11 @@ def test_preferred_lane_index_right_and_left(a10kw):
     wide = next(e for e in a10kw.getEdges() if e.getFunction() != "internal"
                 and e.getLaneNumber() == 3 and all(ln.allows("passenger") for ln in e.getLanes())
                 and e.getLength() > 100.0)
-    for preference, lane in ((0, 0), (1, 1), (7, 2), ("right", 0), ("left", 2)):
+    for preference, lane in ((0, 0), (1, 1), (2, 2), ("right", 0), ("left", 2)):
         plan = plan_lanes(a10kw, [wide.getID()], preference, "passenger", 20.0)
         assert plan.lanes == ((lane, lane),), preference
+    with pytest.raises(NetworkError, match=f"'{wide.getID()}' has no lane 3 .*0..2, right or"):
+        plan_lanes(a10kw, [wide.getID()], 3, "passenger", 20.0)
 
 
 def test_race_track_lanes_need_the_vip_class_and_close_the_circuit():
