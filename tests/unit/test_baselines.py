@@ -282,3 +282,18 @@ def test_look_ahead_map_is_rank_one_so_its_powers_scale_with_its_trace():
     np.testing.assert_allclose(h @ h, trace[:, None, None] * h, atol=1e-12)
     growth = analyze_baseline("look_ahead", P, 10.0, G)["cases"]["look_ahead/e"]["growth_factor"]
     assert growth >= np.abs(trace).max() - 1e-12 and growth >= 1.0 - 1e-9
+
+
+def test_analyze_command_covers_the_baselines(capsys, tmp_path):
+    import json
+
+    from latcosim.cli import main
+
+    assert main(["analyze", "--strategy", "look_ahead", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["cases"]["look_ahead/e"]["string_stable"] is False
+    assert result["closed_loop"]["stable"] is True
+    assert main(["analyze", "--strategy", "stanley"]) == 0
+    assert "no predecessor-to-follower map" in capsys.readouterr().out
+    assert main(["analyze", "--strategy", "pure_pursuit", "--bode", str(tmp_path / "b.png")]) == 2
+    assert "--bode" in capsys.readouterr().err
