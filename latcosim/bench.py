@@ -178,9 +178,11 @@ def run_case(case: Case, steps: int) -> dict:
         x, y, psi = (np.roll(a, -1, axis=0)[: done - 1] for a in (x, y, psi))
         # Route matching as the loop chose it: near junctions, from each step's arc length.
         l = g.recorder.column("l")[: done - 1]
-        g.platoon.l = l.reshape(-1)
-        route = np.asarray(g.on_route()).reshape(l.shape) if np.ndim(g.on_route()) else \
-            np.ones(l.shape, bool)
+        rows = []
+        for step_l in l:
+            g.platoon.l = step_l
+            rows.append(np.broadcast_to(g.on_route(), step_l.shape))
+        route = np.array(rows, dtype=bool).reshape(l.shape)
         poses.append((x + p.cg_to_front_bumper * np.cos(psi),
                       y + p.cg_to_front_bumper * np.sin(psi), vehicle.sumo_angle(psi), route))
     xf, yf, angle, route = (np.concatenate(c, axis=1) for c in zip(*poses))
