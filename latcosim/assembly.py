@@ -7,7 +7,7 @@ import platform
 import numpy as np
 import pandas as pd
 
-from latcosim import __version__
+from latcosim import __version__, fates
 from latcosim.config import Config, to_dict
 from latcosim.events import VehicleEvents, events_table
 from latcosim.events import counts as event_counts
@@ -36,7 +36,8 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
     errors = _chain([p["errors"] for p in parts])
     summary = _concat([p["summary"] for p in parts])
     platoons = [info for p in parts for info in p["platoons"]]
-    verdicts = [info["string_stable"] for info in platoons if info["string_stable"]]
+    members = {v: fate for g in groups for v, fate in (g.members or g.roster(
+        float("nan"))).items()}
     first = groups[0]
     path = first.path
     meta: dict = {
@@ -75,12 +76,18 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
         "contacts": contact_summary(events),
         "negative_clearance": {v: float(c) for g in groups for v, c in
                                g.platoon.clearance.items() if c < 0.0},
-        "string_stable": ({"e_lat": all(v["e_lat"] for v in verdicts),
-                           "e": all(v["e"] for v in verdicts)} if verdicts else None),
+        "members": members,
+        "fate_rule": "finished, removed (by the config's removals), lost (SUMO's reason: "
+                     "collision, teleport, route end, unknown), running (the run ended early); "
+                     "t [s] and l [m] where; a platoon with a lost member has no verdict",
+        "string_stable": fates.overall_verdict([info["string_stable"] for info in platoons]),
     }
     if config.vehicle.friction is not None:
         meta["tyre_saturation_s"] = _merge([{"tyre_saturation": p["saturation"]}
                                             for p in parts]).get("tyre_saturation", {})
+    reasons = [info["verdict_reason"] for info in platoons if info.get("verdict_reason")]
+    if reasons:
+        meta["verdict_reason"] = "; ".join(dict.fromkeys(reasons))
     if len(platoons) > 1:
         meta["platoons"] = platoons
     return Results(_concat(paths), trajectory, errors, summary, meta, events)
@@ -179,7 +186,8 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     start, end = group.plan.window
     empty = {"trajectory": trajectory, "events": events, "errors": pd.DataFrame(),
              "summary": pd.DataFrame(), "window": {"start": start, "end": start},
-             "platoons": [], "fallback": fallback, "saturation": saturation}
+             "platoons": _verdicts(group, pd.DataFrame(columns=["vehicle", "platoon"])),
+             "fallback": fallback, "saturation": saturation}
     if recorder.steps == 0:
         return empty
     left = set(group.platoon.left)
@@ -208,17 +216,34 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
         {"vehicle": vid, "index": labels[vid]["index"], **n.row(),
          "platoon": labels[vid]["platoon"]} for vid, n in norms.items()]))
     summary["min_lateral_clearance"] = summary["vehicle"].map(group.platoon.clearance)
-    platoons = []
-    for number, part in summary.groupby("platoon", sort=True):
-        platoons.append({
-            "platoon": int(number), "group": group.number + 1,
-            "strategy": group.config.controller.strategy,
-            "vehicles": list(part["vehicle"]),
-            "string_stable": string_stable(part),
-            "max_ratio_e_lat": float(part["ratio_e_lat"].max()),
-        })
+    platoons = _verdicts(group, summary)
     window = {"start": start, "end": end,
               "full_lap": bool(group.plan.closed and complete)}
     return {"trajectory": trajectory, "events": events, "errors": LazyTable(errors_parts),
             "summary": summary, "window": window, "platoons": platoons, "fallback": fallback,
             "saturation": saturation}
+
+
+def _verdicts(group: Group, summary: pd.DataFrame) -> list[dict]:
+    """Each platoon of a group: its vehicles with norms and its verdict, none (with the
+    reason) over a chain broken by a lost member (:func:`latcosim.fates.chain_verdict`)."""
+    recorder = group.recorder
+    members = group.members or group.roster(float("nan"))
+    numbers = np.asarray(recorder.labels.get("platoon", np.ones(len(recorder.ids), int)))
+    platoons = []
+    for number in sorted(set(numbers.tolist())):
+        part = summary[summary["platoon"] == number]
+        crew = [v for v, n in zip(recorder.ids, numbers.tolist()) if n == number]
+        verdict, reason = fates.chain_verdict(string_stable(part) if len(part) else None,
+                                              crew, members)
+        info = {
+            "platoon": int(number), "group": group.number + 1,
+            "strategy": group.config.controller.strategy,
+            "vehicles": list(part["vehicle"]),
+            "string_stable": verdict,
+            "max_ratio_e_lat": float(part["ratio_e_lat"].max()) if len(part) else None,
+        }
+        if reason:
+            info["verdict_reason"] = reason
+        platoons.append(info)
+    return platoons

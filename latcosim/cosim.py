@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 
+from latcosim import fates
 from latcosim.assembly import assemble
 from latcosim.config import Config
 from latcosim.curvature import drivable_curve, max_curvature
@@ -135,7 +136,7 @@ def run(config: Config, progress: bool = True) -> Results:
         except KeyboardInterrupt:
             message = f"interrupted at t = {sim.time():.2f} s"
         except VehicleLost as exc:
-            message = str(exc)
+            message = f"every platoon member left the run by t = {sim.time():.2f} s"
             for group in groups:
                 if exc.vehicle in group.platoon.ids:
                     group.platoon.events.append({
@@ -143,6 +144,15 @@ def run(config: Config, progress: bool = True) -> Results:
                         "kind": "member_left", "detail": message})
         except LatcosimError as exc:
             message = str(exc)
+        end = sim.time()
+        for group in groups:
+            group.members = group.roster(end)
+        broken = [fates.describe(v, f) for g in groups for v, f in g.members.items()
+                  if f["fate"] == "lost"]
+        if broken:
+            lost_message = "chain broken, no verdict: " + "; ".join(broken)
+            message = f"{message}; {lost_message}" if message and not complete else lost_message
+            complete = False
         off = [v for g in groups for v, o in zip(g.platoon.ids, g.platoon.off_road) if o]
         if complete and off and config.simulation.stop_off_road:
             complete = False
@@ -238,6 +248,8 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
                     bar.update(max(100.0 * min(g.progress() for g in active) - bar.n, 0.0))
             done = [g for g in active if g.finished()]
             if done:
+                for g in done:
+                    g.end_time = t
                 # A finished group is left to SUMO (its vehicles drive on in their lanes).
                 active = [g for g in active if g not in done]
                 if not active:

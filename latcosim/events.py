@@ -3,7 +3,9 @@
 Kinds: ``cut_in`` and ``collision`` (logged during the run; a collision is an interval, see
 :class:`ContactIntervals`), ``cleared`` (a background
 vehicle removed to make room for the platoon's insertion), ``member_left`` (a platoon
-vehicle SUMO lost), and from the logged columns: ``v2v_fallback`` (an LFP follower without a
+member removed by the config or lost, with SUMO's reason: :mod:`latcosim.fates`),
+``teleport`` (SUMO teleported a member), ``stalled`` (the platoon stands still, with
+SUMO's cause: :mod:`latcosim.stall`), and from the logged columns: ``v2v_fallback`` (an LFP follower without a
 message for its arc length), ``sensing_fallback`` (an FF follower not seeing its
 predecessor), ``lane_departure`` (|e_lat| beyond half the lane width minus half the vehicle
 width), ``tyre_saturation`` (``tyre_usage`` >= 1, logged with a friction coefficient: an axle

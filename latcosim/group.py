@@ -12,7 +12,7 @@ import numpy as np
 
 from controllers.base import Observation
 from controllers.registry import make_controller
-from latcosim import vehicle
+from latcosim import fates, vehicle
 from latcosim.channel import Information
 from latcosim.config import Config
 from latcosim.footprint import CHECK_STEPS, Footprints
@@ -31,6 +31,9 @@ JUNCTION_STEP = 1.0
 
 JUNCTION_MARGIN = 5.0
 """Distance [m] before and after a junction within which poses are matched to the route."""
+
+STANDING_SPEED = 0.1
+"""A vehicle slower than this [m/s] stands still (SUMO's own threshold for waiting)."""
 
 WIDE_FRACTION = 0.5
 """A vehicle whose C.G. is more than this fraction of a lane width off the desired path is
@@ -88,6 +91,10 @@ class Group:
         self.surroundings = Surroundings(config, platoon.ids, path)
         self.surroundings.events = platoon.events
         self.surroundings.min_clearance = platoon.clearance
+        self.surroundings.removed = platoon.removed
+        self.end_time: float | None = None
+        self.members: dict[str, dict] = {}
+        self.vx: np.ndarray | None = None
         self.watch = bool(config.traffic or config.road.sumocfg)
         self.neighbours = self.watch or bool(config.cut_ins)
         self.footprints = Footprints(config.vehicle.width)
@@ -130,6 +137,7 @@ class Group:
         front-bumper poses ``(x, y, SUMO angle)``."""
         p, dt = self.config.vehicle, self.config.simulation.step
         platoon = self.platoon
+        self.vx = vx
         state = platoon.state
         x, y, psi = state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI]
         track = self.path.project(x, y, platoon.l)
@@ -195,19 +203,40 @@ class Group:
             keep_routes(sim, platoon)
 
     def leave(self, sim: Simulation, lost: VehicleLost, t: float, present: set[str]) -> None:
-        """Close the platoons around members SUMO no longer has (arrived, collided,
-        removed): each one's follower now follows its predecessor."""
+        """Close the platoons around members SUMO no longer has: each one's follower now
+        follows its predecessor. Each gets its fate (:mod:`latcosim.fates`): ``removed``
+        by the config, or ``lost`` with SUMO's reason."""
         platoon = self.platoon
+        collided, teleported, arrived = sim.loss_facts()
+        collided |= self.surroundings.collided
+        teleported |= self.surroundings.teleported
+        standing = set() if self.vx is None else {
+            v for v, speed in zip(platoon.ids, self.vx.tolist()) if speed < STANDING_SPEED}
         for k in reversed([k for k, v in enumerate(platoon.ids) if v not in present]):
             vid = platoon.ids[k]
+            fate = fates.departure(vid, t, float(platoon.l[k]), platoon.removed, collided,
+                                   teleported, arrived, standing)
+            platoon.departures[vid] = fate
+            detail = (f"removed by the config at t = {t:.2f} s" if fate["fate"] == "removed"
+                      else f"lost at t = {t:.2f} s: {fate['detail']} ({fate['reason']})")
             platoon.events.append({"t": t, "l": float(platoon.l[k]), "vehicle": vid,
-                                   "kind": "member_left", "detail": str(lost)})
+                                   "kind": "member_left", "detail": detail})
             platoon.left.append(vid)
             self.footprints.drop(vid)
             self.controller.relink(k)
             platoon.remove(k)
             if self.previous is not None:
                 self.previous = np.delete(self.previous, k)
+        if np.ndim(self.wide):
+            self.wide = False
+
+    def roster(self, t: float) -> dict[str, dict]:
+        """Every member's fate at the end of the run (time ``t`` [s] unless the group
+        finished earlier)."""
+        end = self.end_time if self.end_time is not None else t
+        present = {v: (end, float(l)) for v, l in zip(self.platoon.ids, self.platoon.l)}
+        return fates.roster(list(self.recorder.ids), self.platoon.departures, present,
+                            self.finished())
 
     def finished(self) -> bool:
         """The group reached its plan's end."""

@@ -132,6 +132,8 @@ class Platoon:
     _lost_run: np.ndarray | None = None
     rows: list[int] = field(default_factory=list)
     left: list[str] = field(default_factory=list)
+    departures: dict[str, dict] = field(default_factory=dict)
+    removed: set[str] = field(default_factory=set)
     clearance: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self):

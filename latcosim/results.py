@@ -181,10 +181,16 @@ class Results:
 
     def report(self) -> str:
         """Human-readable per-vehicle L2 norms and the verdict."""
-        lines = [self.summary.to_string(index=False, float_format=lambda v: f"{v:.4g}")]
+        lines = [_with_fates(self.summary, self.meta.get("members", {})).to_string(
+            index=False, float_format=lambda v: f"{v:.4g}", na_rep="-")]
         path = self.meta.get("path", {})
         if path.get("min_radius_drawn") is not None and path.get("min_radius") is not None:
             lines.append(path_line(path))
+        members = self.meta.get("members", {})
+        if members:
+            counts = pd.Series([f["fate"] for f in members.values()]).value_counts()
+            lines.append(f"members: {len(members)}: " + ", ".join(
+                f"{n} {fate}" for fate, n in counts.items()))
         window = self.meta.get("window", {})
         if window:
             lines.append(f"window: l = {window['start']:.1f} .. {window['end']:.1f} m")
@@ -193,6 +199,8 @@ class Results:
             lines.append(
                 f"string stable: e_lat={str(stable['e_lat']).lower()} e={str(stable['e']).lower()}"
             )
+        elif self.meta.get("verdict_reason"):
+            lines.append(f"string stable: null ({self.meta['verdict_reason']})")
         off_road = self.meta.get("off_road")
         if off_road:
             lines.append(f"off-road (|e_lat| > simulation.off_road_distance, or off SUMO's "
@@ -230,3 +238,24 @@ def path_line(path: dict) -> str:
         line += ("\nWARNING: the path is still tighter than the vehicle can steer (a U-turn "
                  "between adjacent lanes?): see meta.json path")
     return line
+
+
+def _with_fates(summary: pd.DataFrame, members: dict) -> pd.DataFrame:
+    """The summary for the console: a ``fate`` column, and a row for every member without
+    norms (lost or removed), with its fate, reason and where."""
+    if not members:
+        return summary
+    table = summary.copy()
+    table["fate"] = table["vehicle"].map(lambda v: members.get(v, {}).get("fate", ""))
+    rows = []
+    for vid, fate in members.items():
+        if vid in set(table["vehicle"]):
+            continue
+        where = f"at t = {fate['t']:.2f} s, l = {fate['l']:.1f} m"
+        reason = f" ({fate['reason']})" if fate.get("reason") else ""
+        rows.append({"vehicle": vid, "fate": f"{fate['fate']}{reason} {where}"})
+    if rows:
+        order = {v: k for k, v in enumerate(members)}
+        table = pd.concat([table, pd.DataFrame(rows)], ignore_index=True)
+        table = table.sort_values("vehicle", key=lambda c: c.map(order), kind="stable")
+    return table

@@ -40,6 +40,18 @@ own vehicles; the pose written by moveToXY then replaces the position (the plato
 exact pose and SUMO's longitudinal motion). Requests below about 2e-5 m are ignored by SUMO;
 the one left behind is SUMO's lateral speed reading of at most 0.01 m/s."""
 
+KEEP_MEMBERS = (("collision.action", "warn"), ("time-to-teleport", "-1"))
+"""SUMO options that keep platoon members in the simulation: a collision is reported and
+nobody is removed or teleported (FF followers that run off the road touch each other by
+design), and no vehicle is teleported out of a jam or away from a lane end (a stall is
+diagnosed instead, :mod:`latcosim.stall`). Junction collisions stay unchecked (SUMO's
+default). They apply to the background traffic too, the least that keeps members in: SUMO
+has no per-vehicle collision action. ``simulation.sumo_options`` may override them (then
+members may be lost: their fate says why)."""
+
+QUIET = (("no-step-log", "true"), ("duration-log.disable", "true"), ("no-warnings", "true"))
+"""SUMO options that keep the console quiet."""
+
 
 class VehicleLost(LatcosimError):
     """A platoon vehicle is no longer in the simulation (``vehicle``: its id)."""
@@ -99,12 +111,12 @@ class Simulation:
             handle, self._error_log = tempfile.mkstemp(prefix="latcosim_sumo_", suffix=".log")
             os.close(handle)
             extra += ["--error-log", self._error_log]
+        given = {option.lstrip("-") for option in extra if option.startswith("--")}
+        defaults = [(name, value) for name, value in KEEP_MEMBERS + QUIET if name not in given]
         args = [
             binary, *scenario, "--step-length", repr(step), "--seed", str(seed),
             "--lateral-resolution", repr(lateral_resolution),
-            "--no-step-log", "true", "--duration-log.disable", "true",
-            "--collision.action", "warn", "--time-to-teleport", "-1",
-            "--no-warnings", "true",
+            *[item for name, value in defaults for item in (f"--{name}", value)],
         ] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + extra
         try:
             self._sumo.start(args)
@@ -255,6 +267,19 @@ class Simulation:
             leader = self._vehicle.getLeader(vid, distance)
             out.append((leader[0], float(leader[1])) if leader else ("", float("inf")))
         return out
+
+    def loss_facts(self) -> tuple[set[str], set[str], set[str]]:
+        """What SUMO reported in the current step, to tell why a vehicle left: ids in a
+        collision, starting a teleport, and arrived at their route's end."""
+        collided = set()
+        for c in self._simulation.getCollisions():
+            collided.update((c.collider, c.victim))
+        return (collided, set(self._simulation.getStartingTeleportIDList()),
+                set(self._simulation.getArrivedIDList()))
+
+    def teleports(self) -> tuple[str, ...]:
+        """Vehicles that began a teleport in the last step."""
+        return self._simulation.getStartingTeleportIDList()
 
     def collisions(self) -> list[tuple[str, str]]:
         """``(collider, victim)`` of the collisions of the last step."""

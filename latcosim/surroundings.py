@@ -70,6 +70,9 @@ class Surroundings:
         self.removals = sorted(config.removals, key=lambda r: r.time)
         self.min_clearance: dict[str, float] = {}
         self.original = list(ids)
+        self.removed: set[str] = set()
+        self.collided: set[str] = set()
+        self.teleported: set[str] = set()
         self.sensing = config.controller.strategy == "ff" and (
             config.sensing.occlusion or config.sensing.range > 0.0)
         self.contact_steps = max(1, round(CONTACT_INTERVAL / config.simulation.step))
@@ -162,7 +165,14 @@ class Surroundings:
     def step(self, sim: Simulation, t: float, l: np.ndarray) -> None:
         """Collisions of platoon members in the last step, and cut-ins that are due."""
         members = set(self.ids)
+        self.collided = set()
+        for vid in sim.teleports():
+            if vid in members:
+                self.teleported.add(vid)
+                self.log(t, float(l[self.ids.index(vid)]), vid, "teleport",
+                         "SUMO teleported it (a jam or a lane end with teleporting on)")
         for collider, victim in sim.collisions():
+            self.collided.update((collider, victim))
             pair = [v for v in (collider, victim) if v in members]
             if not pair:
                 continue
@@ -184,6 +194,7 @@ class Surroundings:
                                     f"{len(self.original)} members")
             vid = self.original[removal.member - 1]
             if vid in sim.present():
+                self.removed.add(vid)
                 sim.remove(vid)
 
     def watch_gaps(self, sim: Simulation, t: float, l: np.ndarray) -> None:

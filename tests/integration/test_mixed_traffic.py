@@ -70,6 +70,11 @@ def test_a_removed_member_is_recorded_and_the_chain_closes():
     left = events[events["kind"] == "member_left"]
     assert list(left["vehicle"]) == ["v2"] and left["t"].iloc[0] == pytest.approx(30.0, abs=0.02)
     assert list(result.summary["vehicle"]) == ["v1", "v3", "v4"]
+    members = result.meta["members"]
+    assert list(members) == ["v1", "v2", "v3", "v4"]
+    assert [members[v]["fate"] for v in members] == ["finished", "removed", "finished",
+                                                     "finished"]
+    assert members["v2"]["t"] == pytest.approx(30.0, abs=0.02)
     # v3 now learns from v1, and the chain stays string stable in e_lat.
     assert result.meta["string_stable"]["e_lat"] is True
     assert not ((events["kind"] == "v2v_fallback") & (events["vehicle"] == "v3")).any()

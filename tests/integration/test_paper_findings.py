@@ -41,6 +41,11 @@ def test_every_member_finishes(paper_runs, name):
     expected = [f"v{i}" for i in range(1, 13)]
     assert result.complete
     assert result.meta["left"] == []
+    members = result.meta["members"]
+    assert list(members) == expected
+    assert {f["fate"] for f in members.values()} == {"finished"}
+    lap = result.meta["path"]["length"]
+    assert all(f["l"] >= lap for f in members.values())
     assert "member_left" not in result.meta["events"]
     assert sorted(result.summary["vehicle"], key=lambda v: int(v[1:])) == expected
     counts = result.errors.groupby("vehicle")["l"].count()
