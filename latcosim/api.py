@@ -152,7 +152,7 @@ class Run:
 
     def plot(self, out: str | Path | None = None, file_format: str = "png") -> list[Path]:
         """Write the figures (``latcosim plot``) into ``out`` (default: the results
-        folder's ``figures/``; an unsaved run is saved first if it has no folder)."""
+        folder's ``figures/``); a run must be saved (or loaded) first."""
         from latcosim.plots import plot_results
 
         if self.directory is None:
