@@ -18,8 +18,8 @@ import pandas as pd
 __all__ = ["plot_results"]
 
 DPI = 150  # Resolution of the written PNGs [dots per inch]
-ZOOM_MARGIN = 1.6  # Zoom half width = this x the largest |e_lat| there [-]
-ZOOM_MIN_HALF_WIDTH = 0.05  # ... but at least this [m]
+ZOOM_MARGIN = 0.75  # Zoom half width = this x the spread of the traces there [-]
+ZOOM_MIN_HALF_WIDTH = 0.002  # ... but at least this [m]
 PALETTE = "tab10"  # Qualitative colours, cycled with LINE_STYLES beyond ten vehicles
 LINE_STYLES = ("-", "--", "-.", ":")
 FORMATS = ("png", "pdf", "svg")  # File formats of the figures
@@ -105,12 +105,20 @@ def _path_point(path: pd.DataFrame, l: float, meta: dict[str, Any]) -> tuple[flo
     return float(np.interp(l, path["l"], path["x"])), float(np.interp(l, path["l"], path["y"]))
 
 
+def _path_heading(path: pd.DataFrame, l: float, meta: dict[str, Any]) -> float:
+    """Heading [rad] of the desired path at arc length ``l`` [m] (from its drawn points)."""
+    x1, y1 = _path_point(path, l - 0.5, meta)
+    x2, y2 = _path_point(path, l + 0.5, meta)
+    return float(np.arctan2(y2 - y1, x2 - x1))
+
+
 def _zoom_targets(errors: pd.DataFrame, meta: dict[str, Any]) -> list[dict[str, Any]]:
     """Where to zoom: the largest |e_lat| of the followers (FF, whose errors grow down the
     platoon) or of any vehicle, and the leader's largest when it is elsewhere (every
     follower passes there: the paper's Fig. 6 inset). Each target has the vehicle
     ``index``, arc length ``l`` [m], value ``e_lat`` [m] and the zoom ``half`` width [m],
-    sized to the largest |e_lat| of any vehicle within a few metres of that arc length."""
+    sized to the spread of every vehicle's e_lat (and the path's 0) within a few metres of
+    that arc length, and the ``offset`` [m] of that band's middle from the path."""
     valid = errors.dropna(subset=["e_lat"])
     if valid.empty:
         return []
@@ -121,12 +129,13 @@ def _zoom_targets(errors: pd.DataFrame, meta: dict[str, Any]) -> list[dict[str, 
     for rows, why in ((pool, "largest"), (valid[valid["index"] == leader], "leader")):
         peak = rows.iloc[int(np.argmax(rows["e_lat"].abs().to_numpy()))]
         l = float(peak["l"])
-        near = valid[(valid["l"] - l).abs() <= 5.0]["e_lat"].abs().max()
-        half = max(ZOOM_MARGIN * float(near), ZOOM_MIN_HALF_WIDTH)
+        near = valid[(valid["l"] - l).abs() <= 5.0]["e_lat"]
+        low, high = min(float(near.min()), 0.0), max(float(near.max()), 0.0)  # path: 0
+        half = max(ZOOM_MARGIN * (high - low), ZOOM_MIN_HALF_WIDTH)
         if targets and abs(targets[0]["l"] - l) < 2.0 * targets[0]["half"] + 5.0:
             continue                             # the same place: one zoom is enough
         targets.append({"index": int(peak["index"]), "l": l, "e_lat": float(peak["e_lat"]),
-                        "half": half, "why": why})
+                        "half": half, "why": why, "offset": 0.5 * (low + high)})
     return targets
 
 
@@ -136,8 +145,8 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
 
     The first zoom is at the largest |e_lat| of the followers (FF) or of any vehicle
     (LFP), the second, where it is elsewhere, at the leader's largest; each is sized to the
-    errors there (a 1 cm error gets a window of a few centimetres), centred on the desired
-    path, and marked on the overview.
+    errors there (a 1 cm error gets a window of a few centimetres), centred on the band of
+    traces and the desired path there, and marked on the overview.
 
     Parameters
     ----------
@@ -177,12 +186,16 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
     overview.legend(loc="best", fontsize=7, ncol=2 if len(styles) > 8 else 1)
     overview.set_title(_title("Travelled paths", meta))
     for k, (zoom, target) in enumerate(zip(axes[1:], targets), start=1):
-        x0, y0 = _path_point(path, target["l"], meta)
+        x0, y0 = _path_point(path, target["l"], meta)     # centred on the traces' band:
+        heading = _path_heading(path, target["l"], meta)  # offset along the left normal
+        x0 -= target["offset"] * np.sin(heading)
+        y0 += target["offset"] * np.cos(heading)
         half = target["half"]
         zoom.set_aspect("equal", adjustable="box")
         zoom.set_xlim(x0 - half, x0 + half)
         zoom.set_ylim(y0 - half, y0 + half)
-        marker = max(half, 2.0)
+        extent = float(max(np.ptp(path["x"]), np.ptp(path["y"]), 1.0))
+        marker = max(half, 0.012 * extent)
         overview.add_patch(Rectangle((x0 - marker, y0 - marker), 2 * marker, 2 * marker,
                                      fill=False, color="red", lw=1.0))
         overview.annotate(str(k), (x0 + marker, y0 + marker), color="red", fontsize=9)
@@ -191,6 +204,8 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
         zoom.set_title(f"zoom {k}: largest |e_lat| of {who}: vehicle {target['index']}, "
                        f"{target['e_lat']:+.3g} m at l = {target['l']:.1f} m\n"
                        f"window {2 * half:.3g} m wide", fontsize=9)
+        zoom.ticklabel_format(useOffset=False)            # absolute coordinates on the axes
+        zoom.locator_params(nbins=5)
     return _save(fig, out)
 
 

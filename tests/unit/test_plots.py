@@ -135,7 +135,9 @@ def test_zoom_follows_the_largest_error_sized_to_it(growth, strategy, vehicle, a
     first = _zoom_targets(errors, meta)[0]
     assert first["index"] == vehicle and first["l"] == pytest.approx(100.0 * vehicle, abs=0.1)
     peak = amplitude * growth ** (vehicle - 1)
-    assert first["half"] == pytest.approx(max(ZOOM_MARGIN * peak, 0.05), rel=1e-3)
+    # the bumps are positive: the band spans the path (0) to the peak, centred between
+    assert first["half"] == pytest.approx(max(ZOOM_MARGIN * peak, 0.002), rel=1e-3)
+    assert first["offset"] == pytest.approx(peak / 2.0, rel=1e-3)
     targets = _zoom_targets(errors, meta)
     if vehicle != 1:           # the leader's largest error is elsewhere: a second zoom
         assert [t["index"] for t in targets] == [vehicle, 1]
