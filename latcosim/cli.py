@@ -88,6 +88,8 @@ def _parser() -> argparse.ArgumentParser:
                      metavar="KEY=VALUE", help="override a config key, e.g. platoon.vehicles=12")
     run.add_argument("--gui", action="store_true",
                      help="watch in sumo-gui (TraCI; needs a display)")
+    run.add_argument("--no-traffic-lights", action="store_true",
+                     help="switch every traffic light off (simulation.traffic_lights = \"off\")")
     run.add_argument("--sumocfg", type=Path,
                      help="a SUMO scenario (.sumocfg) to run around the platoon (quick run)")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no table")
@@ -247,6 +249,8 @@ def _run(args) -> int:
     overrides = list(args.overrides)
     if args.gui:
         overrides.append("simulation.gui=true")
+    if args.no_traffic_lights:
+        overrides.append('simulation.traffic_lights="off"')
     if args.out is not None:
         overrides.append(f"output.directory={str(args.out.resolve())!r}")
     if args.config is not None:

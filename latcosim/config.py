@@ -267,6 +267,16 @@ class SimulationConfig:
         :data:`CAR_CLASSES` that every route edge allows; the resolved config says which.
     sumo_options : tuple of str
         Further SUMO command-line options, e.g. ``["--tls.all-off", "true"]``.
+    traffic_lights : str
+        ``"on"`` (SUMO's programs) or ``"off"``: every traffic light switched off (SUMO's
+        ``--tls.all-off``; junctions then follow their right of way). Many shipped game
+        networks hold a light red for 1000-10000 s by design. CLI: ``--no-traffic-lights``.
+    stall_time : float
+        A member standing still (below 0.1 m/s) this long [s] gives a ``stalled`` event
+        with SUMO's cause (a red light and its phase, a blocking vehicle, a lane end).
+    stall_limit : float
+        A member still standing after this long [s] ends the run early (incomplete, with
+        the cause); 0 never ends it.
     """
 
     step: float = 0.01
@@ -280,8 +290,20 @@ class SimulationConfig:
     gui: bool = False
     vehicle_class: str = ""
     sumo_options: tuple[str, ...] = ()
+    traffic_lights: str = "on"
+    stall_time: float = 60.0
+    stall_limit: float = 300.0
 
     def __post_init__(self):
+        if self.traffic_lights not in ("on", "off"):
+            raise ValueError(f"simulation.traffic_lights must be \"on\" or \"off\", got "
+                             f"{self.traffic_lights!r}")
+        if not 0.0 < self.stall_time < float("inf"):
+            raise ValueError(f"simulation.stall_time must be positive [s], got {self.stall_time}")
+        if not 0.0 <= self.stall_limit < float("inf") or (
+                self.stall_limit and self.stall_limit < self.stall_time):
+            raise ValueError("simulation.stall_limit must be 0 (never) or at least "
+                             f"simulation.stall_time [s], got {self.stall_limit}")
         if not 0.0 < self.step <= 1.0:
             raise ValueError(f"simulation.step must be in (0, 1] s, got {self.step}")
         if not 0.0 <= self.sigma <= 1.0:

@@ -256,9 +256,11 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
                     return steps
                 ids, bounds = _batch(active)
             if t > max_time:
+                stalled = "; ".join(g.stall_cause for g in active if g.stall_cause)
                 raise LatcosimError(
                     f"time limit {max_time:.0f} s reached before the platoon finished "
-                    "(raise simulation.max_time, or check for a jam)")
+                    + (f"(stalled: {stalled})" if stalled else
+                       "(raise simulation.max_time, or check for a jam)"))
     finally:
         if bar is not None:
             bar.close()

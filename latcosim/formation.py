@@ -179,6 +179,8 @@ def start_simulation(config: Config, groups: list[Config] | None = None) -> Simu
     file."""
     s, road = config.simulation, config.road
     extra = list(s.sumo_options)
+    if s.traffic_lights == "off" and "--tls.all-off" not in extra:
+        extra += ["--tls.all-off", "true"]
     if (config.platoon.source == "insert" and config.platoon.emergency_insert
             and not road.sumocfg and "--emergency-insert" not in extra):
         extra += ["--emergency-insert", "true"]

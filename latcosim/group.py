@@ -21,6 +21,7 @@ from latcosim.platoon import Plan, Platoon
 from latcosim.recorder import Recorder
 from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
 from latcosim.sumo import Simulation, VehicleLost
+from latcosim.stall import Stalled, StallWatch
 from latcosim.surroundings import NEARBY_RADIUS, Surroundings
 from latcosim.tracking import error_rates
 
@@ -95,6 +96,9 @@ class Group:
         self.end_time: float | None = None
         self.members: dict[str, dict] = {}
         self.vx: np.ndarray | None = None
+        s = config.simulation
+        self.stall = StallWatch(s.stall_time, s.stall_limit, STANDING_SPEED)
+        self.stall_cause = ""
         self.watch = bool(config.traffic or config.road.sumocfg)
         self.neighbours = self.watch or bool(config.cut_ins)
         self.footprints = Footprints(config.vehicle.width)
@@ -199,8 +203,31 @@ class Group:
             platoon.off_lane += lost
             # Off SUMO's lanes for a whole second: off the road.
             platoon.off_road |= platoon.off_lane_run(lost) >= 10
+            if self.vx is not None:
+                self.check_stall(sim, t)
         if steps % ROUTE_CHECK_STEPS == 0:
             keep_routes(sim, platoon)
+
+    def check_stall(self, sim: Simulation, t: float) -> None:
+        """A ``stalled`` event with SUMO's cause when a member has stood still for
+        ``simulation.stall_time``; raises :class:`Stalled` when it still stands after
+        ``simulation.stall_limit`` (:mod:`latcosim.stall`)."""
+        platoon = self.platoon
+        vid, duration = self.stall.update(t, platoon.ids, self.vx)
+        if vid is None:
+            self.stall_cause = ""
+            return
+        over = self.stall.over_limit(duration)
+        if self.stall.new(vid) or over:
+            kind, text = sim.stall_cause(vid, set(platoon.ids))
+            self.stall_cause = f"{vid} stands still since t = {t - duration:.1f} s: {text}"
+            if not over:
+                k = platoon.ids.index(vid)
+                platoon.events.append({"t": t, "l": float(platoon.l[k]), "vehicle": vid,
+                                       "kind": "stalled", "detail": f"{kind}: {text}"})
+        if over:
+            raise Stalled(f"stalled: {self.stall_cause}; it did not move on within "
+                          f"simulation.stall_limit = {self.stall.limit:g} s")
 
     def leave(self, sim: Simulation, lost: VehicleLost, t: float, present: set[str]) -> None:
         """Close the platoons around members SUMO no longer has: each one's follower now

@@ -277,6 +277,40 @@ class Simulation:
         return (collided, set(self._simulation.getStartingTeleportIDList()),
                 set(self._simulation.getArrivedIDList()))
 
+    def stall_cause(self, vehicle_id: str, members: set[str]) -> tuple[str, str]:
+        """Why a standing vehicle does not move, as SUMO sees it: ``(kind, text)`` with kind
+        ``traffic_light`` (red ahead: the light, its program, the phase's length and next
+        switch), ``vehicle`` (the vehicle ahead, outside ``members``, standing or slow),
+        ``lane_end`` (its lane does not continue the route: a lane change is needed) or
+        ``unknown``."""
+        v = self._vehicle
+        for tls, index, distance, state in v.getNextTLS(vehicle_id)[:1]:
+            if state in "rRyYu" and distance < 50.0:
+                light = self._sumo.trafficlight
+                phase, program = light.getPhase(tls), light.getProgram(tls)
+                return "traffic_light", (
+                    f"red at traffic light '{tls}' (link {index}, {distance:.1f} m ahead): "
+                    f"program '{program}' phase {phase} lasts {light.getPhaseDuration(tls):.0f} s, "
+                    f"next switch at t = {light.getNextSwitch(tls):.0f} s (switch lights off: "
+                    "--no-traffic-lights)")
+        leader = v.getLeader(vehicle_id, 50.0)
+        if leader and leader[0] and leader[0] not in members:
+            other, gap = leader
+            return "vehicle", (f"blocked by vehicle '{other}' {gap:.1f} m ahead (speed "
+                               f"{v.getSpeed(other):.1f} m/s, on '{v.getLaneID(other)}')")
+        lane = v.getLaneID(vehicle_id)
+        best = {b[0]: b for b in v.getBestLanes(vehicle_id)}
+        if lane in best and not best[lane][4]:
+            onward = [name for name, b in best.items() if b[4]]
+            left = self._sumo.lane.getLength(lane) - v.getLanePosition(vehicle_id)
+            return "lane_end", (
+                f"lane end of '{lane}' {left:.1f} m ahead: its lane has no connection onward "
+                f"on the route; {', '.join(onward) or 'no lane'} continues it: a lane change "
+                "is needed (road.lane, road.lane_changes)")
+        return "unknown", (f"no cause SUMO names: on '{lane}' at "
+                           f"{v.getLanePosition(vehicle_id):.1f} m, waiting "
+                           f"{v.getWaitingTime(vehicle_id):.0f} s")
+
     def teleports(self) -> tuple[str, ...]:
         """Vehicles that began a teleport in the last step."""
         return self._simulation.getStartingTeleportIDList()

@@ -41,3 +41,65 @@ def test_without_teleporting_the_same_run_keeps_every_member():
     assert [f["fate"] for f in result.meta["members"].values()] == ["finished"] * 3
     assert result.meta["string_stable"] is not None
     assert list(result.summary["vehicle"]) == ["v1", "v2", "v3"]
+
+
+HELD_RED = """<additional>
+    <tlLogic id="b1" type="static" programID="held_red" offset="0">
+        <phase duration="10000" state="rrrrrrrrrrrrrrrr"/>
+        <phase duration="42" state="GGGGGGGGGGGGGGGG"/>
+    </tlLogic>
+</additional>
+"""
+
+
+@pytest.fixture()
+def held_red(tmp_path):
+    """A program for the urban network's light that holds red for 10000 s (as the game
+    networks' lights do), loaded after the network's own so SUMO runs it."""
+    file = tmp_path / "held_red.add.xml"
+    file.write_text(HELD_RED)
+    return f'simulation.sumo_options=["--additional-files", "{file}"]'
+
+
+def test_a_light_held_red_gives_a_stall_naming_it_and_ends_the_run_early(held_red, tmp_path,
+                                                                          capsys):
+    out = tmp_path / "red"
+    status = main(["run", "experiments/urban_lfp.toml", "--quiet", "--out", str(out),
+                   "--set", "platoon.vehicles=3", "--set", "output.figures=false",
+                   "--set", held_red, "--set", "simulation.stall_time=20",
+                   "--set", "simulation.stall_limit=60"])
+    assert status == 2
+    import json
+    import pandas as pd
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["complete"] is False
+    assert meta["message"].startswith("stalled: v1 stands still since t = ")
+    assert "red at traffic light 'b1'" in meta["message"]
+    assert "phase 0 lasts 10000 s" in meta["message"]
+    events = pd.read_csv(out / "events.csv")
+    stalled = events[events["kind"] == "stalled"]
+    assert list(stalled["vehicle"]) == ["v1"]
+    assert stalled["detail"].iloc[0].startswith("traffic_light: red at traffic light 'b1'")
+    # Reported after 20 s of standing, ended after 60 s: long before the 10000 s red ends
+    # and before the time limit.
+    standing_since = float(meta["message"].split("since t = ")[1].split(" s")[0])
+    assert stalled["t"].iloc[0] == pytest.approx(standing_since + 20.0, abs=0.2)
+    assert meta["members"]["v1"]["t"] == pytest.approx(standing_since + 60.0, abs=0.2)
+    assert {f["fate"] for f in meta["members"].values()} == {"running"}
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "red at traffic light 'b1'" in err[0]
+
+
+def test_with_traffic_lights_off_the_platoon_drives_through(held_red, tmp_path):
+    out = tmp_path / "off"
+    status = main(["run", "experiments/urban_lfp.toml", "--quiet", "--out", str(out),
+                   "--set", "platoon.vehicles=3", "--set", "output.figures=false",
+                   "--set", held_red, "--set", "simulation.stall_time=20",
+                   "--no-traffic-lights"])
+    assert status == 0
+    import json
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["complete"] is True
+    assert meta["config"]["simulation"]["traffic_lights"] == "off"
+    assert "stalled" not in meta["events"]
+    assert [f["fate"] for f in meta["members"].values()] == ["finished"] * 3
