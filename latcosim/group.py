@@ -262,8 +262,13 @@ class Group:
         finished earlier)."""
         end = self.end_time if self.end_time is not None else t
         present = {v: (end, float(l)) for v, l in zip(self.platoon.ids, self.platoon.l)}
-        return fates.roster(list(self.recorder.ids), self.platoon.departures, present,
-                            self.finished())
+        roster = fates.roster(list(self.recorder.ids), self.platoon.departures, present,
+                              self.finished())
+        labels = self.recorder.labels
+        for k, fate in enumerate(roster.values()):
+            fate["index"] = int(labels["index"][k])
+            fate["platoon"] = int(labels.get("platoon", np.ones(len(roster), int))[k])
+        return roster
 
     def finished(self) -> bool:
         """The group reached its plan's end."""

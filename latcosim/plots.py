@@ -56,7 +56,8 @@ def _verdict(meta: dict[str, Any], output: str) -> str | None:
     """String-stability verdict text for output ``"e_lat"`` or ``"e"``, if recorded."""
     stable = (meta.get("string_stable") or {}).get(output)
     if stable is None:
-        return None
+        reason = meta.get("verdict_reason", "")
+        return "no verdict (chain broken)" if reason.startswith("chain broken") else None
     return "string stable" if bool(stable) else "not string stable"
 
 
@@ -181,6 +182,7 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
         a.set_xlabel("X [m]")
         a.set_ylabel("Y [m]")
         a.grid(True, alpha=0.3)
+    _mark_line_ends(axes, trajectory, meta)
     overview = axes[0]
     overview.set_aspect("equal", adjustable="datalim")
     overview.legend(loc="best", fontsize=7, ncol=2 if len(styles) > 8 else 1)
@@ -287,12 +289,58 @@ def plot_l2_norms(summary: pd.DataFrame, meta: dict[str, Any], out: Path) -> Pat
                 if np.isfinite(value):
                     ax.annotate(f"{value:.2f}", (i, height), ha="center", va="bottom",
                                 fontsize=7, color="red" if value >= 1.0 else "black")
+        _hatch_missing(ax, summary, meta)
         verdict = _verdict(meta, output) or "verdict unknown"
         ax.set_title(f"{OUTPUT_NAMES[output]}: {verdict} (ratios above the bars)", fontsize=10)
         _mark_contacts(ax, summary, column, meta)
     strategy = _strategy(meta)
     fig.suptitle("L2 norms per vehicle" + (f" | {strategy}" if strategy else ""))
     return _save(fig, out)
+
+
+def _departed(meta: dict[str, Any]) -> dict[str, dict]:
+    """Members that left the run (``lost`` or ``removed``) from ``meta["members"]``."""
+    return {v: f for v, f in (meta.get("members") or {}).items()
+            if f.get("fate") in ("lost", "removed")}
+
+
+def _fate_text(fate: dict) -> str:
+    return fate["fate"] + (f": {fate['reason']}" if fate.get("fate") == "lost" else "")
+
+
+def _mark_line_ends(axes, trajectory: pd.DataFrame, meta: dict[str, Any]) -> None:
+    """A cross where a lost or removed member's travelled path ends, with its fate."""
+    for vid, fate in _departed(meta).items():
+        rows = trajectory[(trajectory["vehicle"] == vid) & trajectory["x"].notna()]
+        if rows.empty:
+            continue
+        end = rows.sort_values("t").iloc[-1]
+        color = "red" if fate["fate"] == "lost" else "grey"
+        for a in axes:
+            a.plot([end["x"]], [end["y"]], marker="X", ms=9, color=color, mec="k", mew=0.6,
+                   ls="none", zorder=5)
+            a.annotate(f"{vid} {_fate_text(fate)}", (end["x"], end["y"]),
+                       textcoords="offset points", xytext=(6, 6), fontsize=7, color=color,
+                       clip_on=True)
+
+
+def _hatch_missing(ax: Any, summary: pd.DataFrame, meta: dict[str, Any]) -> None:
+    """A hatched bar, labelled with the fate and reason, for each member of the figure's
+    platoon(s) that left the run and so has no norm."""
+    platoons = set(summary["platoon"].astype(int)) if "platoon" in summary else {1}
+    missing = [(v, f) for v, f in _departed(meta).items()
+               if f.get("index") is not None and f.get("platoon", 1) in platoons]
+    if not missing:
+        return
+    top = ax.get_ylim()[1]
+    for vid, fate in missing:
+        color = "red" if fate["fate"] == "lost" else "grey"
+        ax.bar(fate["index"], top, fill=False, hatch="//", edgecolor=color, lw=0.8)
+        ax.annotate(f"{vid} {_fate_text(fate)}\nl = {fate['l']:.0f} m", (fate["index"], 0.5 * top),
+                    rotation=90, ha="center", va="center", fontsize=7, color=color)
+    ticks = sorted(set(int(t) for t in ax.get_xticks()) | {f["index"] for _, f in missing})
+    ax.set_xticks(ticks)
+    ax.set_ylim(top=top)
 
 
 def _mark_contacts(ax: Any, summary: pd.DataFrame, column: str, meta: dict[str, Any]) -> None:

@@ -158,3 +158,35 @@ def test_titles_name_the_output_in_full() -> None:
     meta = {"string_stable": {"e_lat": True, "e": False}}
     assert "y = e = (e_lat, e_heading): not string stable" in _title("x", meta, "e")
     assert "y = e_lat: string stable" in _title("x", meta, "e_lat")
+
+
+def test_a_lost_member_gets_a_hatched_bar_and_a_marked_line_end() -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from latcosim.plots import _hatch_missing, _mark_line_ends, _verdict
+
+    meta = {"members": {
+        "v1": {"fate": "finished", "index": 1, "platoon": 1, "t": 9.0, "l": 90.0},
+        "v2": {"fate": "lost", "reason": "route end", "index": 2, "platoon": 1, "t": 5.0,
+               "l": 40.0},
+        "v3": {"fate": "finished", "index": 3, "platoon": 1, "t": 9.0, "l": 50.0}},
+        "string_stable": None, "verdict_reason": "chain broken: v2 lost (route end)"}
+    summary = pd.DataFrame({"vehicle": ["v1", "v3"], "index": [1, 3], "l2_e_lat": [1.0, 0.5],
+                            "platoon": [1, 1]})
+    fig, ax = plt.subplots()
+    ax.bar(summary["index"], summary["l2_e_lat"])
+    _hatch_missing(ax, summary, meta)
+    hatched = [p for p in ax.patches if p.get_hatch()]
+    assert len(hatched) == 1
+    assert hatched[0].get_x() + hatched[0].get_width() / 2 == pytest.approx(2.0)
+    assert any("v2 lost: route end" in t.get_text() for t in ax.texts)
+    trajectory = pd.DataFrame({"vehicle": ["v2"] * 3 + ["v1"], "t": [1.0, 2.0, 3.0, 1.0],
+                               "x": [0.0, 1.0, 2.5, 7.0], "y": [0.0, 0.5, 1.5, 7.0]})
+    fig, ax = plt.subplots()
+    _mark_line_ends([ax], trajectory, meta)
+    (end,) = ax.lines
+    assert (end.get_xdata()[0], end.get_ydata()[0]) == (2.5, 1.5)
+    assert _verdict(meta, "e_lat") == "no verdict (chain broken)"
+    plt.close("all")
