@@ -172,6 +172,17 @@ class PlatoonConfig:
         must; ``meta.json`` lists such vehicles under ``emergency_insertions``. Applies to
         inserted platoons without ``road.sumocfg`` (it would change a scenario's own
         demand); false keeps SUMO's refusals, and the run stops with SUMO's reason.
+    max_lateral_acceleration : float or false
+        Curvature speed cap [m/s^2]: each vehicle's maximum speed in SUMO is capped to
+        ``sqrt(a / |kappa|)`` of the desired path, with preview (:mod:`latcosim.speed_cap`);
+        ``false`` turns it off (the paper's constant-speed runs). Default 2.5 m/s^2: a
+        comfortable value for passenger cars (drivers' chosen lateral accelerations in
+        ordinary curves lie around 2-4 m/s^2, lower at higher speeds), half of what SUMO's
+        netconvert allows for turns (5.5 m/s^2) and well inside the linear-tyre range of
+        Table I's model (a dry road saturates at about 9 m/s^2).
+    curve_deceleration : float
+        Deceleration [m/s^2] the cap's preview assumes before a curve (comfortable braking;
+        SUMO's default vehicle brakes at up to 4.5 m/s^2).
     """
 
     vehicles: int = 6
@@ -187,8 +198,17 @@ class PlatoonConfig:
     count: int = 1
     headway: float = 60.0
     emergency_insert: bool = True
+    max_lateral_acceleration: float | bool = 2.5
+    curve_deceleration: float = 2.0
 
     def __post_init__(self):
+        cap = self.max_lateral_acceleration
+        if cap is True or (cap is not False and not 0.0 < cap <= 20.0):
+            raise ValueError("platoon.max_lateral_acceleration must be in (0, 20] m/s^2, or "
+                             f"false to turn the speed cap off, got {cap!r}")
+        if not 0.0 < self.curve_deceleration <= 10.0:
+            raise ValueError("platoon.curve_deceleration must be in (0, 10] m/s^2, got "
+                             f"{self.curve_deceleration}")
         if self.count < 1:
             raise ValueError(f"platoon.count must be at least 1, got {self.count}")
         if not self.headway > 0.0:

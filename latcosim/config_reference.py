@@ -155,6 +155,8 @@ def probe_range(cls, name: str, hint, default) -> str:
     inner = hint
     if typing.get_origin(hint) is not None and type(None) in typing.get_args(hint):
         inner = next(a for a in typing.get_args(hint) if a is not type(None))
+    if typing.get_origin(hint) is not None and set(typing.get_args(hint)) == {float, bool}:
+        inner = float
     if inner not in (int, float):
         return ""
     integer = inner is int

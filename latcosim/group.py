@@ -20,6 +20,7 @@ from latcosim.path import DesiredPath, wrap_angle
 from latcosim.platoon import Plan, Platoon
 from latcosim.recorder import Recorder
 from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
+from latcosim.speed_cap import SpeedCap
 from latcosim.sumo import Simulation, VehicleLost
 from latcosim.stall import Stalled, StallWatch
 from latcosim.surroundings import NEARBY_RADIUS, Surroundings
@@ -108,6 +109,10 @@ class Group:
         self._watching = False
         self.previous: np.ndarray | None = None
         self.junctions: np.ndarray | None = None
+        cap = config.platoon.max_lateral_acceleration
+        self.speed_cap = None if cap is False else SpeedCap.of_path(
+            path, float(cap), config.platoon.curve_deceleration)
+        """The curvature speed cap (:mod:`latcosim.speed_cap`), None when it is off."""
         self.wide: np.ndarray | bool = False
         self.max_time = config.simulation.max_time or (
             (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
@@ -161,6 +166,9 @@ class Group:
         columns = command.columns
         if p.friction is not None:
             columns = {**columns, "tyre_usage": vehicle.tyre_usage(state, steer, vx, p)}
+        if self.speed_cap is not None:
+            # Takes effect in SUMO's next longitudinal move.
+            columns = {**columns, "speed_cap": self.speed_cap.apply(sim, platoon.ids, track.l)}
         self.recorder.record(t, {
             "x": x, "y": y, "heading": psi, "speed": vx, "steer": steer, "l": track.l,
             "e_lat": track.e_lat, "e_heading": e_heading, "vy": vy, "r": r,
@@ -254,6 +262,8 @@ class Group:
             platoon.remove(k)
             if self.previous is not None:
                 self.previous = np.delete(self.previous, k)
+            if self.speed_cap is not None:
+                self.speed_cap.remove(k)
         if np.ndim(self.wide):
             self.wide = False
 

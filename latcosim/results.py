@@ -7,7 +7,7 @@ Files written by :meth:`Results.export` (a contract: names and units stay):
 - ``trajectory.csv``: ``t, vehicle, index, x, y [m, C.G.], heading [rad], speed, steer, l,
   e_lat, e_heading`` every step, plus ``vy, r, off_road`` and the control law's columns
   (FF followers: ``e_lat_ref, e_heading_ref, curvature_ref`` against the recorded path;
-  LFP: ``u_l, v2v_valid``);
+  LFP: ``u_l, v2v_valid``; ``speed_cap`` [m/s] when the curvature speed cap is on);
 - ``path.csv``: ``l, x, y, heading, curvature`` of the desired path and ``lane_offset``, its
   offset from the drawn lane centre [m, left positive] (one lap on a circuit;
   with several groups of platoons on their own paths, a ``group`` column);

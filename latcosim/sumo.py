@@ -450,6 +450,19 @@ class Simulation:
                 f"platoon vehicle {', '.join(lost)} left the simulation at t = "
                 f"{self.time():.2f} s (it arrived, collided or was removed)", lost[0]) from None
 
+    def max_speeds(self, ids: list[str]) -> np.ndarray:
+        """Each vehicle's own maximum speed [m/s] (its type's, unless set per vehicle)."""
+        get = self._vehicle.getMaxSpeed
+        return np.fromiter(map(get, ids), dtype=float, count=len(ids))
+
+    def set_max_speeds(self, ids: list[str], speeds: np.ndarray) -> None:
+        """Set each vehicle's maximum speed [m/s] (``setMaxSpeed``, not ``setSpeed``): SUMO's
+        car-following model keeps the vehicle below it, braking and accelerating within the
+        vehicle's limits."""
+        set_max = self._vehicle.setMaxSpeed
+        for vid, v in zip(ids, np.asarray(speeds, dtype=float).tolist()):
+            set_max(vid, v)
+
     def odometers(self, ids: list[str]) -> np.ndarray:
         """Distance driven [m]."""
         get = self._vehicle.getDistance
