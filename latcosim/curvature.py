@@ -13,7 +13,8 @@ length L varies along it:
    where the polyline bends sharply L stays short (at least :data:`MIN_SMOOTHING`).
 2. **Curvature bound**: wherever the fit is curved more than the vehicle can steer,
    ``kappa_max = tan(max_steer) / (a + b)`` (kinematic bicycle), L grows there until
-   ``|kappa| <= kappa_max``. The path then rounds the corner inside the lane, and the
+   ``|kappa| <= PATH_FRACTION * kappa_max`` (:data:`PATH_FRACTION`: headroom for the
+   feedback). The path then rounds the corner, inside the lane where it can, and the
    :class:`PathReport` says where and by how much it leaves the lane centre.
 
 Units: metres, radians, 1/m; curvature positive to the left; offsets positive when the path
@@ -60,6 +61,12 @@ MAX_REACH = 64.0
 
 BOUND_ITERATIONS = 16
 """Refits allowed to bring the curvature under the bound."""
+
+PATH_FRACTION = 0.85
+"""The path is curved at most this fraction of the vehicle's kappa_max: the bicycle model's
+linear tyres need ``delta = (a + b) kappa`` at low speed (0.56 rad at kappa_max, more than
+``max_steer``), and the feedback needs room to correct errors; at 0.85 the path's
+feed-forward takes 93 % of ``max_steer`` (R >= 5.95 m for the default vehicle)."""
 
 DEPARTURE_THRESHOLD = 0.25
 """Offsets of the path from the drawn lane centre above this [m] are listed as places
@@ -152,6 +159,7 @@ class PathReport:
         return {
             "max_curvature": finite(self.max_curvature),
             "min_radius_vehicle": finite(1.0 / self.max_curvature),
+            "min_radius_bound": finite(1.0 / (PATH_FRACTION * self.max_curvature)),
             "min_radius_drawn": finite(self.min_radius_drawn),
             "min_radius_drawn_at": finite(self.min_radius_drawn_at),
             "min_radius": finite(self.min_radius),
@@ -359,7 +367,8 @@ def drivable_curve(x: np.ndarray, y: np.ndarray, closed: bool, *, kappa_max: flo
     closed : bool
         A loop.
     kappa_max : float
-        Curvature bound [1/m] (:func:`max_curvature`).
+        The vehicle's curvature limit [1/m] (:func:`max_curvature`); the path keeps to
+        :data:`PATH_FRACTION` of it.
     lane_width : float
         Width of the lanes [m]: an offset beyond half of it is outside the lane, and the
         curvature bound gives way (``met`` false) rather than move the path more than a
@@ -379,7 +388,7 @@ def drivable_curve(x: np.ndarray, y: np.ndarray, closed: bool, *, kappa_max: flo
         lengths = adaptive_lengths(chord)
     else:
         lengths = np.full(len(chord.s), float(smoothing_length))
-    spline, lengths, bounded, met = bound_curvature(chord, lengths, kappa_max,
+    spline, lengths, bounded, met = bound_curvature(chord, lengths, PATH_FRACTION * kappa_max,
                                                     max_offset=lane_width)
     curve = sample_spline(spline, chord, spacing)
     offset = lane_offset(curve, x, y, closed)

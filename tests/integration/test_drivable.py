@@ -1,5 +1,5 @@
 """A drivable path at a drivable speed on networks latcosim did not build, from the quick form
-with defaults only: a Braunschweig (bs3d, OSM) city route with a corner drawn with R 2.2 m,
+with defaults only: a Braunschweig (bs3d, OSM) city route with a corner drawn with R 2.8 m,
 and a RiLSA traffic-light junction's turn, both from the eclipse-sumo wheel. The routes are
 duarouter's (randomTrips.py --seed 7 on bs3d) and RiLSA's own."""
 
@@ -16,8 +16,9 @@ import pytest
 from latcosim.config import sumo_home
 
 BS3D = sumo_home() / "tools" / "game" / "bs3d" / "bs.net.xml"
-BS3D_ROUTE = ("7782975#3 7782975#4 108892340#0 108892340#1 4314834#0 4314834#1 4314834#2 "
-              "4314834#3 29136063#0 29136063#1 29136063#2 -5724308#2 9363503#0")
+BS3D_ROUTE = ("7782975#0 7782975#1 7782975#2 7782975#3 7782975#4 108892340#0 108892340#1 "
+              "4314834#0 4304448#1 206498911#0 206498911#1 206498911#2 206498911#3")
+"""1.1 km without a traffic light; at 0.62 km a right turn drawn with R 2.8 m."""
 RILSA = sumo_home() / "tools" / "sumolib" / "scenario" / "scenarios" / "RiLSA1" / "rilsa1.net.xml"
 RILSA_ROUTE = "wmp wm ms"
 """West approach, right turn south (the approach's lane 1 is the one with that turn)."""

@@ -10,6 +10,7 @@ import pytest
 
 from latcosim.curvature import (
     DEPARTURE_THRESHOLD,
+    PATH_FRACTION,
     drawn_curvature,
     drivable_curve,
     max_curvature,
@@ -44,37 +45,43 @@ def test_kappa_max_is_the_kinematic_bicycle_limit():
 
 
 @pytest.mark.parametrize("smoothing_length", [None, 1.0])
-def test_a_2_m_corner_is_rounded_to_the_bound_inside_the_lane(smoothing_length):
-    """A 90 degree corner drawn with R = 2 m: the path's |kappa| never exceeds kappa_max
-    (the unbounded smoothing gives about 1/2 m), it still turns by exactly 90 degrees, and
-    it cuts the corner by less than half a lane. An arc of R = 1/kappa_max tangent to both
-    straights cuts (R - 2 m)(sqrt 2 - 1) = 1.27 m; the spline's bell-shaped curvature
-    needs a little more."""
-    x, y = corner_polyline(2.0)
+@pytest.mark.parametrize("radius", [2.0, 3.0])
+def test_a_tight_corner_is_rounded_to_the_bound(radius, smoothing_length):
+    """A 90 degree corner drawn with R = 2 m or 3 m: the path's |kappa| never exceeds the
+    bound, PATH_FRACTION kappa_max (the unbounded smoothing gives about 1/R), it still
+    turns by exactly 90 degrees, and it cuts the corner by at least what an arc of the
+    bound's radius R_b tangent to both straights would, (R_b - R)(sqrt 2 - 1), and by at
+    most 1.3 times that (the spline's curvature is bell-shaped, not a plateau). That is
+    inside the lane for R = 3 m (arc 1.22 m, path 1.50 m); for R = 2 m even the arc needs 1.64 m, more than
+    half the 3.2 m lane, and the report says the path leaves it."""
+    x, y = corner_polyline(radius)
     unbounded = smooth_curve(x, y, closed=False, smoothing_length=1.0)
-    assert np.max(np.abs(unbounded.curvature)) > 2.0 * KAPPA_MAX
+    assert np.max(np.abs(unbounded.curvature)) > 1.5 * KAPPA_MAX
     curve, offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
                                            lane_width=LANE_WIDTH,
                                            smoothing_length=smoothing_length)
-    assert np.max(np.abs(curve.curvature)) <= KAPPA_MAX * (1 + 1e-9)
+    bound = PATH_FRACTION * KAPPA_MAX
+    assert np.max(np.abs(curve.curvature)) <= bound * (1 + 1e-9)
     assert report.met and report.bounded
     assert curve.heading[-1] - curve.heading[0] == pytest.approx(math.pi / 2, abs=1e-3)
-    optimal = (1.0 / KAPPA_MAX - 2.0) * (math.sqrt(2.0) - 1.0)
-    assert optimal <= np.max(np.abs(offset)) < LANE_WIDTH / 2
+    arc = (1.0 / bound - radius) * (math.sqrt(2.0) - 1.0)
+    cut = np.max(np.abs(offset))
+    assert arc <= cut < 1.3 * arc
     # The path cuts to the inside: left of the drawn centre in a left turn.
     assert offset[np.argmax(np.abs(offset))] > 0.0
     # Far from the corner the path is on the lane centre.
     far = np.abs(curve.l - curve.l[np.argmax(np.abs(offset))]) > 25.0
     assert np.max(np.abs(offset[far])) < 0.03
-    # The report: the drawn radius is the corner's (2 m to within the 2 m half-chord's
-    # blur), the path's is the vehicle's, and the departure names the corner.
-    assert 2.0 <= report.min_radius_drawn < 2.6
-    assert report.min_radius == pytest.approx(1.0 / KAPPA_MAX, rel=0.05)
+    # The report: the drawn radius is the corner's (to within the 2 m half-chord's blur),
+    # the path's is the bound's, and the one departure names the corner.
+    assert 0.95 * radius <= report.min_radius_drawn < radius + 0.6
+    assert report.min_radius == pytest.approx(1.0 / bound, rel=0.05)
     assert len(report.departures) == 1
     departure = report.departures[0]
     assert departure["l_start"] < departure["l_peak"] < departure["l_end"]
     assert abs(departure["offset"]) > DEPARTURE_THRESHOLD
-    assert not departure["outside_lane"]
+    assert departure["outside_lane"] is bool(cut > LANE_WIDTH / 2)
+    assert departure["outside_lane"] is (radius == 2.0)
     assert report.max_offset == pytest.approx(abs(departure["offset"]), abs=1e-3)
 
 
@@ -87,7 +94,7 @@ def test_a_u_turn_between_adjacent_lanes_is_reported_not_hidden():
                                            lane_width=LANE_WIDTH)
     assert report.min_radius_drawn < 2.0
     assert not report.met
-    assert report.min_radius < 1.0 / KAPPA_MAX
+    assert report.min_radius < 1.0 / (PATH_FRACTION * KAPPA_MAX)
     assert report.max_offset <= LANE_WIDTH
     assert curve.heading[-1] - curve.heading[0] == pytest.approx(math.pi, abs=0.01)
     assert curve.l[-1] > 115.0
