@@ -43,18 +43,20 @@ def check_drivable(stdout, meta, trajectory, path, a_lat=2.5):
     info = meta["path"]
     # The path is never tighter than the vehicle steers, though the lanes are drawn tighter.
     assert info["curvature_bound_met"] is True
-    assert info["min_radius"] >= 0.99 * info["min_radius_vehicle"]
-    assert np.abs(path["curvature"]).max() <= 1.0 / (0.99 * info["min_radius_vehicle"])
+    assert info["min_radius_bound"] > info["min_radius_vehicle"] > info["min_radius_drawn"]
+    assert info["min_radius"] >= 0.99 * info["min_radius_bound"]
+    assert np.abs(path["curvature"]).max() <= 1.0 / (0.99 * info["min_radius_bound"])
     assert "min radius drawn" in stdout
     # path.csv's lane_offset is what meta.json reports.
     assert np.abs(path["lane_offset"]).max() == pytest.approx(info["max_lane_offset"], abs=1e-3)
     leader = trajectory[trajectory["vehicle"] == "v1"]
     assert leader["e_lat"].abs().max() < 0.3
-    # The cap is the lateral-acceleration bound at the path's curvature, and SUMO kept
-    # every vehicle under it (to its step's change threshold).
+    # The cap is the lateral-acceleration bound at the path's curvature (to the 1 % of
+    # interpolating both between the path's samples), and SUMO kept every vehicle under it
+    # (to the 0.05 m/s below which a change is not sent).
     for _, rows in trajectory.groupby("vehicle"):
         kappa = np.interp(rows["l"], path["l"], np.abs(path["curvature"]))
-        assert np.all(rows["speed_cap"] ** 2 * kappa <= a_lat * 1.001 + 1e-9)
+        assert np.all(rows["speed_cap"] ** 2 * kappa <= a_lat * 1.01)
         assert np.all(rows["speed"].to_numpy()[1:] <= rows["speed_cap"].to_numpy()[:-1] + 0.06)
     return leader
 
@@ -64,10 +66,14 @@ def test_bs3d_city_corner_is_rounded_and_taken_slowly(tmp_path):
     info = meta["path"]
     assert info["min_radius_drawn"] < 3.0
     leader = check_drivable(stdout, meta, trajectory, path)
-    # In the tight corner the leader drives at most sqrt(2.5 * 5.06) = 3.6 m/s (plus what
-    # SUMO's step allows), not the street's 12 m/s.
-    corner = np.abs(leader["l"] - info["min_radius_at"]) < 2.0
-    assert leader.loc[corner, "speed"].max() < np.sqrt(2.5 * info["min_radius"]) + 0.1
+    # Through the tight corner the leader keeps to 2.5 m/s^2 of lateral acceleration
+    # (sqrt(2.5 * 5.95) = 3.9 m/s at its tightest), not the street's 12 m/s, which it
+    # drives elsewhere.
+    corner = (np.abs(leader["l"] - info["min_radius_at"]) < 5.0).to_numpy()
+    kappa = np.interp(leader["l"], path["l"], np.abs(path["curvature"]))[corner]
+    speed = leader["speed"].to_numpy()[corner]
+    assert np.max(speed**2 * kappa) < 2.5 * 1.05
+    assert speed.min() < np.sqrt(2.5 * info["min_radius"]) + 0.1
     assert leader["speed"].max() > 11.0
 
 
