@@ -31,6 +31,7 @@ from scipy.ndimage import maximum_filter1d
 
 from latcosim.geometry import (
     FIT_SPACING,
+    arc_table,
     Chord,
     Curve,
     fit_spline,
@@ -323,19 +324,18 @@ def bound_curvature(chord: Chord, lengths: np.ndarray, kappa_max: float,
     return spline, lengths, bounded, met
 
 
-def lane_offset(curve: Curve, x: np.ndarray, y: np.ndarray, closed: bool,
-                window: float = 40.0) -> np.ndarray:
-    """Signed offset [m] of each path sample from the drawn polyline ``(x, y)``: positive
+def lane_offset(curve: Curve, chord: Chord, parameter: np.ndarray,
+                window: float = 6.0) -> np.ndarray:
+    """Signed offset [m] of each path sample from the drawn polyline (``chord``): positive
     when the path lies left of it. Each sample is projected on the stretch of the polyline
-    around its proportional chord length (``+-window`` m), so a route that passes a place
-    twice is compared with the right pass."""
-    chord = resample_for_fit(x, y, closed)
+    within ``+-window`` m of its own spline parameter ``parameter`` (its chord length), so a
+    route that passes a place twice is compared with the right pass."""
     px, py = chord.x, chord.y
     n = len(px)
-    expected = curve.l / max(curve.l[-1], 1e-9) * (n - 1)
     half = int(np.ceil(window / FIT_SPACING))
-    start = np.floor(expected).astype(int)[:, None] - half + np.arange(2 * half + 2)[None, :]
-    idx = start % (n - 1) if closed else np.clip(start, 0, n - 1)
+    start = np.floor(parameter / FIT_SPACING).astype(int)[:, None] - half \
+        + np.arange(2 * half + 2)[None, :]
+    idx = start % (n - 1) if chord.closed else np.clip(start, 0, n - 1)
     return project_on_windows(curve.x, curve.y, px[idx], py[idx]).offset
 
 
@@ -391,7 +391,8 @@ def drivable_curve(x: np.ndarray, y: np.ndarray, closed: bool, *, kappa_max: flo
     spline, lengths, bounded, met = bound_curvature(chord, lengths, PATH_FRACTION * kappa_max,
                                                     max_offset=lane_width)
     curve = sample_spline(spline, chord, spacing)
-    offset = lane_offset(curve, x, y, closed)
+    u, arc = arc_table(spline, chord, spacing)
+    offset = lane_offset(curve, chord, np.interp(curve.l, arc, u))
     s_drawn, kappa_drawn = drawn_curvature(x, y, closed)
     k_drawn = int(np.argmax(kappa_drawn)) if len(kappa_drawn) else 0
     # Where the tightest drawn place lies on the path (chord length ~ arc length).

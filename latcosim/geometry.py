@@ -204,15 +204,22 @@ def spline_curvature(spline, u: np.ndarray) -> np.ndarray:
     return (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
 
 
+def arc_table(spline, chord: Chord, spacing: float):
+    """``(u, arc)``: the spline's true arc length [m] at chord parameters u on a grid of
+    ``spacing / 4`` (chord length differs from arc length slightly)."""
+    fx, fy = spline
+    total = chord.total
+    u = np.linspace(0.0, total, max(int(np.ceil(total / (spacing / 4))), 8) + 1)
+    speed = np.hypot(fx(u, 1), fy(u, 1))
+    arc = np.concatenate(([0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))))
+    return u, arc
+
+
 def sample_spline(spline, chord: Chord, spacing: float) -> Curve:
     """The spline curve re-parameterised by its true arc length and sampled every
     ``spacing`` metres (a loop without its duplicate end)."""
     fx, fy = spline
-    total = chord.total
-    # True arc length of the spline on a fine grid (chord length differs from it slightly).
-    u = np.linspace(0.0, total, max(int(np.ceil(total / (spacing / 4))), 8) + 1)
-    speed = np.hypot(fx(u, 1), fy(u, 1))
-    arc = np.concatenate(([0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))))
+    u, arc = arc_table(spline, chord, spacing)
     n = max(round(arc[-1] / spacing), 2)
     l = np.linspace(0.0, arc[-1], n + 1)
     u_l = np.interp(l, arc, u)
