@@ -41,8 +41,8 @@ class BicycleParameters:
         Body size for SUMO [m].
     max_steer : float
         Largest road-wheel steering angle [rad]: the controller's command is clipped to it,
-        and the desired path is never curved more than ``tan(max_steer) / (a + b)``
-        (:func:`latcosim.curvature.max_curvature`). Default 0.5127 rad for the Lincoln MKZ:
+        and the desired path is never curved more than 0.85 of ``tan(max_steer) / (a + b)``
+        (:func:`latcosim.curvature.max_curvature`, :data:`latcosim.curvature.PATH_FRACTION`). Default 0.5127 rad for the Lincoln MKZ:
         Apollo's calibration of its MKZ (``modules/calibration/data/mkz_example/
         vehicle_param.pb.txt``) gives a steering-wheel limit of 8.203 rad at a steering ratio
         of 16 and, consistently, a minimum turning radius of 5.05 m at its 2.845 m wheelbase;
