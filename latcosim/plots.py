@@ -140,6 +140,22 @@ def _zoom_targets(errors: pd.DataFrame, meta: dict[str, Any]) -> list[dict[str, 
     return targets
 
 
+def _draw_lane_changes(ax: Any, meta: dict[str, Any]) -> None:
+    """Mark the desired path's lane changes (``meta["lane_changes"]``): a triangle where
+    each starts, a bar where it ends, labelled with the lanes."""
+    changes = meta.get("lane_changes") or []
+    for k, change in enumerate(changes):
+        label = "lane change (start, end)" if k == 0 else None
+        ax.plot([change["x_start"]], [change["y_start"]], marker=">", color="tab:purple",
+                ms=7, ls="none", label=label)
+        ax.plot([change["x_end"]], [change["y_end"]], marker="|", color="tab:purple", ms=10,
+                ls="none")
+        ax.annotate(f"{change['from_lane']}\u2192{change['to_lane']}"
+                    + (" (compressed)" if change.get("compressed") else ""),
+                    (change["x_start"], change["y_start"]), fontsize=6, color="tab:purple",
+                    xytext=(3, 3), textcoords="offset points")
+
+
 def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFrame,
                meta: dict[str, Any], out: Path) -> Path:
     """Travelled paths in X-Y, with zooms where the errors are largest (Fig. 6).
@@ -147,7 +163,7 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
     The first zoom is at the largest |e_lat| of the followers (FF) or of any vehicle
     (LFP), the second, where it is elsewhere, at the leader's largest; each is sized to the
     errors there (a 1 cm error gets a window of a few centimetres), centred on the band of
-    traces and the desired path there, and marked on the overview.
+    traces and the desired path there, and marked on the overview. The overview marks the path's lane changes.
 
     Parameters
     ----------
@@ -184,6 +200,7 @@ def plot_paths(path: pd.DataFrame, trajectory: pd.DataFrame, errors: pd.DataFram
         a.grid(True, alpha=0.3)
     _mark_line_ends(axes, trajectory, meta)
     overview = axes[0]
+    _draw_lane_changes(overview, meta)
     overview.set_aspect("equal", adjustable="datalim")
     overview.legend(loc="best", fontsize=7, ncol=2 if len(styles) > 8 else 1)
     overview.set_title(_title("Travelled paths", meta))
@@ -419,7 +436,8 @@ def _plot_platoons(path, trajectory, errors, summary, meta, out_dir: Path,
     info = {p["platoon"]: p for p in meta.get("platoons", [])}
     for number in sorted(summary["platoon"].unique()):
         own = info.get(int(number), {})
-        part_meta = dict(meta, string_stable=own.get("string_stable"))
+        part_meta = dict(meta, string_stable=own.get("string_stable"), lane_changes=[
+            c for c in meta.get("lane_changes", []) if c.get("group", 1) == own.get("group", 1)])
         if own.get("strategy"):
             part_meta["config"] = {**meta.get("config", {}), "controller": {
                 **meta.get("config", {}).get("controller", {}), "strategy": own["strategy"]}}

@@ -213,3 +213,21 @@ def test_default_spacing_keeps_more_than_sumos_secure_gap(speed):
     assert (spacing == 20.0) == (speed <= 10.0)
     assert PlatoonConfig(speed=speed, spacing=20.0).initial_spacing(4.9) == 20.0
     assert np.isfinite(spacing)
+
+
+def test_path_figure_marks_the_lane_changes():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from latcosim.plots import _draw_lane_changes
+
+    change = {"x_start": 1.0, "y_start": 2.0, "x_end": 80.0, "y_end": 5.2, "from_lane": 1,
+              "to_lane": 0, "compressed": True}
+    fig, ax = plt.subplots()
+    _draw_lane_changes(ax, {"lane_changes": [change]})
+    starts = [line for line in ax.lines if line.get_label() == "lane change (start, end)"]
+    assert len(starts) == 1 and list(starts[0].get_xdata()) == [1.0]
+    assert [t.get_text() for t in ax.texts] == ["1\u21920 (compressed)"]
+    plt.close(fig)
