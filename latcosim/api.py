@@ -214,7 +214,8 @@ def analyze(config: ConfigLike | None = None, overrides: Mapping[str, Any] | Non
         from latcosim.baselines_theory import analyze_baseline
 
         return analyze_baseline(strategy, resolved.vehicle, resolved.platoon.speed,
-                                resolved.controller, resolved.platoon.spacing,
+                                resolved.controller,
+                                resolved.platoon.initial_spacing(resolved.vehicle.length),
                                 resolved.platoon.vehicles)
     from latcosim.analysis import analyze as analyze_config
 

@@ -325,7 +325,8 @@ def _analyze(args) -> int:
         if args.bode is not None:
             raise LatcosimError(f"--bode draws the ff and lfp maps; drop it for '{strategy}'")
         result = analyze_baseline(strategy, config.vehicle, config.platoon.speed,
-                                  config.controller, config.platoon.spacing,
+                                  config.controller,
+                                  config.platoon.initial_spacing(config.vehicle.length),
                                   config.platoon.vehicles)
         print(json.dumps(result, indent=2, allow_nan=False) if args.json
               else report_baseline(result))
