@@ -103,19 +103,18 @@ class Surroundings:
                     self.contacts.seen(t, float(l[j]), ids[j], ids[i], float(d))
         if others:
             members = set(ids)
-            own = reach(length, width)
-            for k, vid in enumerate(ids):
-                for other, (ox, oy, angle, olength, owidth) in sim.nearby(vid).items():
-                    if other in members:
-                        continue
-                    opsi = np.radians(90.0 - angle)
-                    ocx, ocy = body_centre(ox, oy, opsi, olength)
-                    if np.hypot(ocx - cx[k], ocy - cy[k]) > own + reach(olength, owidth):
-                        continue
-                    d = float(overlap_depth(cx[k], cy[k], psi[k], length, width,
-                                            ocx, ocy, opsi, olength, owidth))
-                    if d > 0.0:
-                        self.contacts.seen(t, float(l[k]), vid, other, d)
+            found = [(k, other, *body) for k, vid in enumerate(ids)
+                     for other, body in sim.nearby(vid).items() if other not in members]
+            if found:
+                k = np.array([f[0] for f in found])
+                ox, oy, angle, olength, owidth = np.array([f[2:] for f in found], float).T
+                opsi = np.radians(90.0 - angle)
+                ocx, ocy = body_centre(ox, oy, opsi, olength)
+                depth = overlap_depth(cx[k], cy[k], psi[k], length, width,
+                                      ocx, ocy, opsi, olength, owidth)
+                for m in np.flatnonzero(depth > 0.0):
+                    self.contacts.seen(t, float(l[k[m]]), ids[k[m]], found[m][1],
+                                       float(depth[m]))
         self.contacts.close_stale(t)
 
     def clearance(self, sim: Simulation, width: float, length: float) -> None:
