@@ -72,3 +72,18 @@ def test_bad_overrides_raise_one_line_errors():
         latcosim.run(EXPERIMENTS / "paper_lfp.toml", overrides={"platoon.vehicels": 3})
     with pytest.raises(LatcosimError, match="platoon.speed"):
         latcosim.run(EXPERIMENTS / "paper_lfp.toml", overrides={"platoon.speed": -1.0})
+
+
+def test_sweep_from_python(tmp_path):
+    sweep_file = tmp_path / "sweep.toml"
+    sweep_file.write_text(f'base = "{(EXPERIMENTS / "paper_lfp.toml").as_posix()}"\n'
+                          f'out = "{(tmp_path / "out").as_posix()}"\n'
+                          '[grid]\n"platoon.vehicles" = [2]\n')
+    outcome = latcosim.sweep(sweep_file, workers=1)
+    assert outcome.exit_status == 0 and len(outcome.points) == 1
+    table = outcome.summary
+    assert list(table["vehicle"]) == ["v1", "v2"] and set(table["status"]) == {"ok"}
+    point = outcome.run(outcome.points[0].hash)
+    assert point.string_stable["e_lat"] == bool(table["string_stable_e_lat"].iloc[0])
+    pd.testing.assert_series_equal(point.summary["l2_e_lat"], table["l2_e_lat"],
+                                   check_names=False)
