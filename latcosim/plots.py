@@ -53,7 +53,8 @@ def _strategy(meta: dict[str, Any]) -> str | None:
 
 
 def _verdict(meta: dict[str, Any], output: str) -> str | None:
-    """String-stability verdict text for output ``"e_lat"`` or ``"e"``, if recorded."""
+    """String-stability verdict text for output ``"e_lat"`` or ``"e"``, if recorded (a run
+    whose chain broke has none, and says so)."""
     stable = (meta.get("string_stable") or {}).get(output)
     if stable is None:
         reason = meta.get("verdict_reason", "")
@@ -84,7 +85,8 @@ def _styles(indices) -> dict[int, dict[str, Any]]:
 
     cmap = matplotlib.colormaps[PALETTE]
     out = {}
-    for k, i in enumerate(sorted(int(v) for v in indices)):
+    for i in sorted(int(v) for v in indices):     # keyed on the index: the same in every
+        k = max(i - 1, 0)                          # figure, members that left included
         out[i] = {"color": cmap(k % 10), "linestyle": LINE_STYLES[(k // 10) % len(LINE_STYLES)]}
     return out
 

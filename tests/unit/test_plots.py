@@ -150,6 +150,8 @@ def test_styles_stay_distinct_for_many_vehicles() -> None:
     pairs = {(s["color"], s["linestyle"]) for s in styles.values()}
     assert len(pairs) == 40
     assert all(styles[i]["color"] != styles[i + 1]["color"] for i in range(1, 40))
+    # a vehicle keeps its style when another one is missing (the L2 bars of the finished)
+    assert _styles([1, 2, 4])[4] == styles[4]
 
 
 def test_titles_name_the_output_in_full() -> None:
@@ -158,6 +160,8 @@ def test_titles_name_the_output_in_full() -> None:
     meta = {"string_stable": {"e_lat": True, "e": False}}
     assert "y = e = (e_lat, e_heading): not string stable" in _title("x", meta, "e")
     assert "y = e_lat: string stable" in _title("x", meta, "e_lat")
+    broken = {"string_stable": None, "verdict_reason": "chain broken: v3 lost"}
+    assert "no verdict (chain broken)" in _title("x", broken, "e_lat")
 
 
 def test_a_lost_member_gets_a_hatched_bar_and_a_marked_line_end() -> None:
