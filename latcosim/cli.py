@@ -41,13 +41,27 @@ def _bench_cases() -> str:
         f"  {c.name:<{width}}  {c.description}" for c in suite)
 
 
+class _Strategies:
+    """The registry's control-law names, read only when argparse needs them (so the CLI
+    starts without importing the controllers)."""
+
+    def _names(self):
+        from controllers.registry import STRATEGIES
+
+        return list(STRATEGIES)
+
+    def __iter__(self):
+        return iter(self._names())
+
+    def __contains__(self, name) -> bool:
+        return name in self._names()
+
+
 FORMATS = ("png", "pdf", "svg")
 """Figure file formats of ``latcosim plot --format``."""
 
 
 def _parser() -> argparse.ArgumentParser:
-    from controllers.registry import STRATEGIES
-
     raw = argparse.RawDescriptionHelpFormatter
     parser = _Parser(
         prog="latcosim",
@@ -76,8 +90,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--to", dest="to_edge", metavar="EDGE", help="last edge (with --from)")
     run.add_argument("--lane", type=_lane, default=0,
                      help="preferred lane: index (0 = rightmost, the default), right or left")
-    run.add_argument("--strategy", choices=tuple(STRATEGIES),
-                     help=f"control law: {', '.join(STRATEGIES)}")
+    run.add_argument("--strategy", choices=_Strategies(), metavar="STRATEGY",
+                     help="control law: %(choices)s")
     run.add_argument("--vehicles", type=int, help="platoon size, leader included")
     run.add_argument("--speed", type=float, help="platoon speed [m/s]")
     run.add_argument("--gap", type=float,
