@@ -165,20 +165,25 @@ def tyre_forces(vy, r, delta, vx, p: BicycleParameters):
 def tyre_usage(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, p: BicycleParameters):
     """Share of the friction ``p.friction`` the more used axle takes [-] (>= 1: saturated;
     see :func:`latcosim.tyres.usage`). The kinematic model's forces are those its motion
-    needs: ``m vx r`` split over the axles by the static loads."""
+    needs: ``m vx r`` split over the axles by the static loads; below
+    :data:`FULL_DYNAMIC_SPEED`, where the dynamic model blends into the kinematic one, the
+    usage blends the same way (a standing vehicle uses no friction, whatever its steer)."""
     load_f, load_r = p.axle_loads
     vy, r = state[:, VY], state[:, R]
+    total = p.mass * vx * r
+    front = total * p.cg_to_rear_axle / p.wheelbase / np.cos(delta)
+    rear = total * p.cg_to_front_axle / p.wheelbase
+    kinematic = np.maximum(np.abs(front) / (p.friction * load_f),
+                           np.abs(rear) / (p.friction * load_r))
     if p.model == "kinematic":
-        total = p.mass * vx * r
-        front = total * p.cg_to_rear_axle / p.wheelbase / np.cos(delta)
-        rear = total * p.cg_to_front_axle / p.wheelbase
-        return np.maximum(np.abs(front) / (p.friction * load_f),
-                          np.abs(rear) / (p.friction * load_r))
+        return kinematic
     front, rear, alpha_f, alpha_r = tyre_forces(vy, r, delta, vx, p)
     kind = p.tyres
-    return np.maximum(
+    dynamic = np.maximum(
         tyre_models.usage(front, alpha_f, p.cornering_front, p.friction, load_f, kind),
         tyre_models.usage(rear, alpha_r, p.cornering_rear, p.friction, load_r, kind))
+    w = np.clip((vx - MIN_DYNAMIC_SPEED) / (FULL_DYNAMIC_SPEED - MIN_DYNAMIC_SPEED), 0.0, 1.0)
+    return w * dynamic + (1.0 - w) * kinematic
 
 
 def derivative(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, p: BicycleParameters):

@@ -153,3 +153,11 @@ def test_tyre_saturation_events_are_intervals_with_their_peak():
     assert "peak tyre usage 1.40" in saturation[0]["detail"]
     assert "until t = 0.04 s" in saturation[0]["detail"]
     assert "peak tyre usage 1.10" in saturation[1]["detail"]
+
+
+def test_a_standing_vehicle_uses_no_friction():
+    p = dataclasses.replace(P, tyres="fiala", friction=0.9)
+    state = np.zeros((2, 5))
+    state[1, vehicle.R] = 0.5
+    used = vehicle.tyre_usage(state, np.array([0.5, 0.5]), np.array([0.0, 20.0]), p)
+    assert used[0] == 0.0 and used[1] > 1.0
