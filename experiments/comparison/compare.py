@@ -60,7 +60,9 @@ def run_row(track: str, params: dict, run: Path) -> dict:
     leader = summary[summary["index"] == 1]
     saturation = meta.get("tyre_saturation_s", {})
     verdict = (meta.get("string_stable") or {}).get("e_lat")
+    left = (events[events["kind"] == "member_left"] if events is not None else pd.DataFrame())
     row.update({
+        "left": " ".join(f"{r.vehicle}@{r.l:.0f}m" for r in left.itertuples()),
         "finished": f"{len(summary)}/{len(summary) + len(meta.get('left', []))}",
         "l2_first": float(summary["l2_e_lat"].iloc[0]) if len(summary) else np.nan,
         "l2_last": float(summary["l2_e_lat"].iloc[-1]) if len(summary) else np.nan,
@@ -79,7 +81,7 @@ def run_row(track: str, params: dict, run: Path) -> dict:
 def table() -> pd.DataFrame:
     """All runs of both sweeps, laws in a fixed order."""
     rows = []
-    for track, sweep_file in TRACKS.items():
+    for track in TRACKS:
         folder = OUT / track
         definition = json.loads((folder / "sweep.json").read_text())
         for point in definition["points"]:
@@ -95,17 +97,18 @@ def table() -> pd.DataFrame:
 def markdown(frame: pd.DataFrame) -> str:
     """The README's table."""
     head = ("| track | tyres | mu | law | finished | L2 e_lat first [m^1.5] | last | largest "
-            "ratio | verdict | theory | leader max abs e_lat [m] | saturated [s] |")
-    lines = [head, "|" + "---|" * 12]
+            "ratio | verdict | theory | leader max abs e_lat [m] | saturated [s], worst vehicle | left (at l) |")
+    lines = [head, "|" + "---|" * 13]
     for r in frame.itertuples():
         if getattr(r, "status", "") == "no results":
             lines.append(f"| {r.track} | {r.tyres} | {r.friction:g} | {r.strategy} | "
-                         "no results |" + " |" * 7)
+                         "no results |" + " |" * 8)
             continue
         lines.append(
             f"| {r.track} | {r.tyres} | {r.friction:g} | {r.strategy} | {r.finished} | "
             f"{r.l2_first:.3g} | {r.l2_last:.3g} | {r.largest_ratio:.3g} | {r.verdict} | "
-            f"{r.theory} | {r.leader_max_e_lat:.3g} | {r.saturation_s:.2f} |")
+            f"{r.theory} | {r.leader_max_e_lat:.3g} | {r.saturation_s:.2f} | "
+            f"{r.left or '-'}{'' if r.complete else ' (run incomplete)'} |")
     return "\n".join(lines) + "\n"
 
 
@@ -155,7 +158,7 @@ def main(argv=None) -> int:
     if not args.table_only:
         for sweep_file in TRACKS.values():
             done = subprocess.run(["latcosim", "sweep", str(sweep_file), "--workers",
-                                   str(args.workers), "--quiet"])
+                                   str(args.workers), "--quiet"], check=False)
             status = max(status, done.returncode)
     frame = table()
     OUT.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,6 @@ one lap each)."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from latcosim import cosim
 from tests.integration.conftest import paper_config

@@ -228,7 +228,7 @@ def test_look_ahead_map_dc_and_norm_closed_form():
 
 
 def test_look_ahead_map_norm_against_python_control():
-    control = pytest.importorskip("control")
+    pytest.importorskip("control")
     gains = dataclasses.replace(G, follower_look_ahead=20.0, follower_gains=(0.05, 0.3))
     loop = closed_loop(P, 10.0, equivalent_gains("look_ahead", P, gains, 10.0))
     h = follower_map(loop, gains, 20.0)
