@@ -6,10 +6,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from latcosim.ranges import check_range
 from latcosim.vehicle import BicycleParameters
 
 OUTPUTS = ("e_lat", "e")
 LEADER_LAWS = ("paper", "pure_pursuit", "stanley")
+
+MAX_GAIN = 1000.0
+"""Largest magnitude of a controller gain."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,8 @@ class ControllerGains:
         Look-ahead follower strategy: the leader's law on the desired path, ``"paper"``
         (``-K_P e - K_D e_dot + k_ff kappa``, as FF and LFP leaders), ``"pure_pursuit"``
         or ``"stanley"``.
+
+    k_p, k_d, k_lp, k_ld and k_ff are finite, in [-1000, 1000].
     """
 
     strategy: str = "lfp"
@@ -94,6 +100,11 @@ class ControllerGains:
             raise ValueError(f"controller.output must be one of {OUTPUTS}, got '{self.output}'")
         if len(self.k_p) != 2 or len(self.k_d) != 2:
             raise ValueError("controller.k_p and controller.k_d need two values [e_lat, e_heading]")
+        for name in ("k_p", "k_d", "k_lp", "k_ld"):
+            for i, value in enumerate(getattr(self, name)):
+                check_range(f"controller.{name}[{i}]", value, -MAX_GAIN, MAX_GAIN)
+        if self.k_ff is not None:
+            check_range("controller.k_ff", self.k_ff, -MAX_GAIN, MAX_GAIN, "m")
         width = 1 if self.output == "e_lat" else 2
         for name in ("k_lp", "k_ld"):
             if len(getattr(self, name)) != width:

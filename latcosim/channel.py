@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from latcosim.ranges import check_range
+
 
 @dataclass(frozen=True)
 class ChannelConfig:
@@ -22,15 +24,16 @@ class ChannelConfig:
     Attributes
     ----------
     delay : float
-        Fixed delay of every message [s].
+        Fixed delay of every message [s], [0, 10].
     jitter : float
-        Extra random delay, uniform in [0, jitter] [s].
+        Extra random delay, uniform in [0, jitter] [s]; jitter in [0, 10].
     loss : float
         Long-run fraction of lost messages, in [0, 1).
     burst : float
-        Mean length of a run of lost messages [messages]; 1 means independent losses.
+        Mean length of a run of lost messages [messages]; 1 means independent losses;
+        [1, 1000].
     rate : float
-        Messages per second [Hz]; 0 sends one every simulation step.
+        Messages per second [Hz]; 0 sends one every simulation step; [0, 10000].
     """
 
     delay: float = 0.0
@@ -48,6 +51,10 @@ class ChannelConfig:
             raise ValueError(f"v2v.burst is a mean run length, at least 1, got {self.burst}")
         if self.rate < 0.0:
             raise ValueError("v2v.rate must not be negative [Hz]")
+        check_range("v2v.delay", self.delay, 0.0, 10.0, "s")
+        check_range("v2v.jitter", self.jitter, 0.0, 10.0, "s")
+        check_range("v2v.burst", self.burst, 1.0, 1000.0, "messages")
+        check_range("v2v.rate", self.rate, 0.0, 1e4, "Hz (0: every step)")
         if self.burst > 1.0 and self.loss * (1.0 + self.burst) > self.burst:
             raise ValueError(f"v2v.loss = {self.loss} cannot come in bursts of {self.burst}: "
                              "mean bursts need loss <= burst / (1 + burst)")
@@ -126,11 +133,12 @@ class SensingConfig:
     Attributes
     ----------
     position_noise : float
-        Standard deviation of the sensed predecessor position, per axis [m].
+        Standard deviation of the sensed predecessor position, per axis [m], [0, 10].
     heading_noise : float
-        Standard deviation of the sensed predecessor yaw [rad].
+        Standard deviation of the sensed predecessor yaw [rad], [0, 3.1416].
     range : float
-        Farthest the predecessor can be seen, C.G. to C.G. [m]; 0 means no limit.
+        Farthest the predecessor can be seen, C.G. to C.G. [m]; 0 means no limit;
+        [0, 100000].
     occlusion : bool
         The predecessor is hidden while another vehicle is between it and the follower.
     """
@@ -145,6 +153,9 @@ class SensingConfig:
             raise ValueError("sensing noise must not be negative")
         if self.range < 0.0:
             raise ValueError("sensing.range must not be negative [m] (0: unlimited)")
+        check_range("sensing.position_noise", self.position_noise, 0.0, 10.0, "m")
+        check_range("sensing.heading_noise", self.heading_noise, 0.0, 3.1416, "rad")
+        check_range("sensing.range", self.range, 0.0, 1e5, "m (0: unlimited)")
 
 
 class Sensor:

@@ -9,6 +9,7 @@ TOML values (``--set controller.k_lp=[-0.05]``).
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import types
 import typing
@@ -20,6 +21,7 @@ from latcosim.channel import ChannelConfig, SensingConfig
 from latcosim.config_tables import CutIn, Flow, PlatoonEntry, Removal
 from latcosim.exceptions import ConfigError, LatcosimError
 from latcosim.lanes import parse_lane
+from latcosim.ranges import MAX_INTEGER, MAX_NUMBER, check_range
 from latcosim.network import LaneChange
 from latcosim.vehicle import BicycleParameters
 
@@ -74,7 +76,7 @@ class RoadConfig:
         longest of 1 .. 43 m that keeps the path within 0.15 m of the shape points; 1 m is
         what the paper's finely drawn test track is made for. Either way, where the lanes
         are drawn tighter than the vehicle can steer (``vehicle.max_steer``), the path
-        rounds them.
+        rounds them. Range (0, 200] m.
     """
 
     net: str = ""
@@ -122,6 +124,18 @@ SPACING_MARGIN = 1.25
 """Factor on the secure gap ``time_gap * speed`` in the default spacing."""
 
 CAR_FOLLOWING = ("Krauss", "IDM", "ACC", "CACC")
+
+MAX_VEHICLES = 10000
+"""Platoon vehicles of one ``[platoon]`` (``vehicles * count``)."""
+
+MAX_DEPART = 86400.0
+"""Latest ``platoon.depart`` [s] (a day of the scenario before the platoon starts)."""
+
+MAX_TIME = 1e6
+"""Largest ``simulation.max_time`` [s] (about 11.6 days simulated)."""
+
+MAX_LAP_EDGES = 1_000_000
+"""Largest ``simulation.laps`` times the route's edges (each vehicle's SUMO route holds them)."""
 """SUMO car-following models an inserted platoon can use."""
 
 
@@ -137,15 +151,16 @@ class PlatoonConfig:
     Attributes
     ----------
     vehicles : int
-        Number of vehicles, leader included.
+        Number of vehicles, leader included, 1 .. 1000 (``vehicles * count`` at most
+        :data:`MAX_VEHICLES`).
     speed : float
-        Desired speed [m/s] (SUMO's maximum speed of the platoon's vehicle type).
+        Desired speed [m/s] (SUMO's maximum speed of the platoon's vehicle type), (0, 100].
     spacing : float or None
-        Initial C.G.-to-C.G. distance between consecutive vehicles [m] (``--gap``). Not
-        given: :meth:`initial_spacing`, 20 m or more at speed, so that SUMO can insert the
-        platoon.
+        Initial C.G.-to-C.G. distance between consecutive vehicles [m] (``--gap``), (0,
+        10000]. Not given: :meth:`initial_spacing`, 20 m or more at speed, so that SUMO can
+        insert the platoon.
     start : float
-        Distance of the leader before the start of the measurement window [m].
+        Distance of the leader before the start of the measurement window [m], [0, 100000].
     source : str
         Where the platoon comes from: ``"insert"`` (latcosim inserts it on the route at
         ``depart``), ``"type"`` (the first ``vehicles`` vehicles of ``vehicle_type`` in the
@@ -157,14 +172,17 @@ class PlatoonConfig:
         Vehicle ids, leader first, for ``source = "ids"``.
     depart : float
         Insertion time [s] for ``source = "insert"``; the scenario runs until then.
+        [0, 86400] (and below ``simulation.max_time`` when that is set).
     car_following : str
         SUMO car-following model of an inserted platoon: Krauss, IDM, ACC or CACC.
     time_gap : float
-        Its desired time gap ``tau`` [s].
+        Its desired time gap ``tau`` [s], (0, 100].
     count : int
-        Number of such platoons one after another on the route (``platoon_1`` leads).
+        Number of such platoons one after another on the route (``platoon_1`` leads),
+        1 .. 1000.
     headway : float
-        Distance [m] along the path from a platoon's last C.G. to the next platoon's leader.
+        Distance [m] along the path from a platoon's last C.G. to the next platoon's leader,
+        (0, 100000].
     emergency_insert : bool
         Insert the platoon even where SUMO's insertion checks would refuse a vehicle (no
         secure gap, an unprioritised junction within its braking distance, common on city
@@ -237,6 +255,19 @@ class PlatoonConfig:
                              f"(choose one of {', '.join(CAR_FOLLOWING)})")
         if not self.time_gap > 0.0:
             raise ValueError("platoon.time_gap must be positive [s]")
+        check_range("platoon.count", self.count, 1, 1000)
+        check_range("platoon.vehicles", self.vehicles, 1, 1000)
+        if self.vehicles * self.count > MAX_VEHICLES:
+            raise ValueError(f"platoon.vehicles x platoon.count = {self.vehicles * self.count} "
+                             f"vehicles, more than {MAX_VEHICLES}: use fewer or smaller "
+                             "platoons")
+        check_range("platoon.speed", self.speed, 0.0, 100.0, "m/s", low_open=True)
+        if self.spacing is not None:
+            check_range("platoon.spacing", self.spacing, 0.0, 1e4, "m", low_open=True)
+        check_range("platoon.start", self.start, 0.0, 1e5, "m")
+        check_range("platoon.headway", self.headway, 0.0, 1e5, "m", low_open=True)
+        check_range("platoon.depart", self.depart, 0.0, MAX_DEPART, "s")
+        check_range("platoon.time_gap", self.time_gap, 0.0, 100.0, "s", low_open=True)
 
     def initial_spacing(self, vehicle_length: float) -> float:
         """The initial C.G.-to-C.G. spacing [m]: ``spacing`` if given, else
@@ -260,23 +291,26 @@ class SimulationConfig:
     Attributes
     ----------
     step : float
-        SUMO step and controller period [s].
+        SUMO step and controller period [s], [0.001, 0.1]: the control laws are
+        continuous-time laws sampled every step, and SUMO counts time in milliseconds.
     seed : int
-        SUMO's random seed.
+        SUMO's random seed, 0 .. 2147483647.
     lateral_resolution : float
-        Sublane width of SUMO's sublane model [m], so that others see lateral offsets.
+        Sublane width of SUMO's sublane model [m], so that others see lateral offsets,
+        (0, 10].
     sigma : float
-        Krauss driver imperfection of the platoon vehicles (0 = deterministic).
+        Krauss driver imperfection of the platoon vehicles (0 = deterministic), [0, 1].
     off_road_distance : float
         A vehicle farther than this from the desired path [m], or off every SUMO lane, is
-        flagged off-road.
+        flagged off-road, (0, 1000].
     stop_off_road : bool
         End the run (as incomplete) when a vehicle goes off-road, instead of continuing.
     laps : int
         Laps of a circuit to drive (the L2 window spans all of them); long runs stream their
-        log to disk, so their memory stays bounded.
+        log to disk, so their memory stays bounded. 1 .. 10000, and ``laps`` times the
+        route's edges at most :data:`MAX_LAP_EDGES`.
     max_time : float
-        Time limit [s]; 0 derives it from the path length and speed.
+        Time limit [s]; 0 derives it from the path length and speed. [0, 1e6].
     gui : bool
         Run in sumo-gui through TraCI (needs a display); the platoon is drawn at its true
         pose, off-centre where its errors say so.
@@ -324,14 +358,26 @@ class SimulationConfig:
                 self.stall_limit and self.stall_limit < self.stall_time):
             raise ValueError("simulation.stall_limit must be 0 (never) or at least "
                              f"simulation.stall_time [s], got {self.stall_limit}")
-        if not 0.0 < self.step <= 1.0:
-            raise ValueError(f"simulation.step must be in (0, 1] s, got {self.step}")
+        if not 0.001 <= self.step <= 0.1:
+            raise ValueError(f"simulation.step must be in [0.001, 0.1] s, got {self.step} (the "
+                             "control laws are sampled every step; the paper uses 0.01 s)")
+        check_range("simulation.seed", self.seed, 0, MAX_INTEGER)
+        check_range("simulation.lateral_resolution", self.lateral_resolution, 0.0, 10.0, "m",
+                    low_open=True)
+        check_range("simulation.off_road_distance", self.off_road_distance, 0.0, 1000.0, "m",
+                    low_open=True)
+        check_range("simulation.laps", self.laps, 1, 10000)
         if not 0.0 <= self.sigma <= 1.0:
             raise ValueError(f"simulation.sigma must be in [0, 1], got {self.sigma}")
         if self.laps < 1:
             raise ValueError(f"simulation.laps must be at least 1, got {self.laps}")
         if self.max_time < 0.0:
             raise ValueError("simulation.max_time must not be negative")
+        check_range("simulation.max_time", self.max_time, 0.0, MAX_TIME, "s (0: derived)")
+
+
+MAX_GRID_ROWS = 100_000_000
+"""Most rows of ``errors.csv`` (vehicles times grid points of the window)."""
 
 
 @dataclass(frozen=True)
@@ -343,7 +389,8 @@ class OutputConfig:
     directory : str
         Results folder.
     grid_spacing : float
-        Spacing of the common arc-length grid of ``errors.csv`` [m].
+        Spacing of the common arc-length grid of ``errors.csv`` [m], [0.001, 100] (and at
+        most :data:`MAX_GRID_ROWS` rows of ``errors.csv``).
     figures : bool
         Also write the figures (``latcosim plot``) into ``directory/figures``.
     format : str
@@ -361,8 +408,7 @@ class OutputConfig:
     fcd: bool = False
 
     def __post_init__(self):
-        if not self.grid_spacing > 0.0:
-            raise ValueError("output.grid_spacing must be positive [m]")
+        check_range("output.grid_spacing", self.grid_spacing, 0.001, 100.0, "m")
         if self.format not in ("csv", "parquet"):
             raise ValueError(f"output.format must be csv or parquet, got '{self.format}'")
 
@@ -383,6 +429,7 @@ class Config:
     removals: tuple[Removal, ...] = ()
     traffic: tuple[Flow, ...] = ()
     platoons: tuple[PlatoonEntry, ...] = ()
+
 
 
 PATH_KEYS = {("road", "net"), ("road", "path_file"), ("road", "polyline"), ("road", "route_file"),
@@ -414,10 +461,16 @@ def _convert(value, hint, where: str):
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where} must be a number, got {value!r}")
+        if not math.isfinite(value) or abs(value) > MAX_NUMBER:
+            raise ConfigError(f"{where} must be a finite number, got {value!r}: give a value "
+                              "within its range (see the config reference)")
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{where} must be an integer, got {value!r}")
+        if abs(value) > MAX_INTEGER:
+            raise ConfigError(f"{where} = {value} is far out of range: give a value within "
+                              "its range (see the config reference)")
         return value
     if hint is bool:
         if not isinstance(value, bool):
@@ -528,12 +581,26 @@ def resolve_paths(data: dict, base: Path) -> dict:
     return data
 
 
+def _check_sections(data: dict) -> None:
+    """Sections are tables and arrays of tables are lists of tables (before paths resolve)."""
+    for name, value in data.items():
+        hint = typing.get_type_hints(Config).get("road" if name == "scenario" else name)
+        if hint is None:
+            continue  # unknown keys are named by build()
+        if dataclasses.is_dataclass(hint) and not isinstance(value, dict):
+            raise ConfigError(f"{name} must be a table ([{name}] with keys), got {value!r}")
+        if typing.get_origin(hint) is tuple and not (
+                isinstance(value, list) and all(isinstance(v, dict) for v in value)):
+            raise ConfigError(f"{name} must be an array of tables ([[{name}]]), got {value!r}")
+
+
 def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool = True) -> Config:
     """Build a :class:`Config` from raw TOML data, paths relative to ``base``.
 
     ``require_road=False`` accepts a config without a network (for the theory commands).
     """
     data = apply_overrides(data, list(overrides))
+    _check_sections(data)
     if "scenario" in data:
         if "road" in data:
             raise ConfigError("give [road] or its alias [scenario], not both")
@@ -566,6 +633,17 @@ def load(data: dict, base: Path, overrides: list[str] = (), require_road: bool =
     if require_road and not config.road.route and config.platoon.source == "insert":
         raise ConfigError("road.route is missing: give the route's edges (--route, or "
                           "--route-file/--route-id, or --from/--to; or road.path_file)")
+    s = config.simulation
+    if s.max_time and config.platoon.depart >= s.max_time:
+        raise ConfigError(f"platoon.depart = {config.platoon.depart:g} s is not before "
+                          f"simulation.max_time = {s.max_time:g} s: raise max_time or depart "
+                          "earlier")
+    routes = [config.road.route] + [entry.route for entry in config.platoons]
+    longest = max(len(route) for route in routes)
+    if s.laps * longest > MAX_LAP_EDGES:
+        raise ConfigError(f"simulation.laps = {s.laps} on a route of {longest} edges gives "
+                          f"routes of {s.laps * longest} edges, more than {MAX_LAP_EDGES}: "
+                          "drive fewer laps")
     from controllers.registry import STRATEGIES
 
     if config.controller.strategy not in STRATEGIES:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from latcosim.network import LaneChange
+from latcosim.ranges import check_range
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class CutIn:
     Attributes
     ----------
     time : float
-        When the manoeuvre starts [s].
+        When the manoeuvre starts [s], [0, 1e6].
     at : float or None
         Alternatively, start when the gap's follower reaches this arc length [m].
     behind : int
@@ -56,7 +57,7 @@ class CutIn:
         An existing scenario vehicle that cuts in; empty: latcosim adds a car on the
         neighbouring lane beside the gap's middle, at the follower's speed.
     duration : float
-        Duration of its lane change [s].
+        Duration of its lane change [s], (0, 1000].
     """
 
     time: float = 0.0
@@ -70,6 +71,10 @@ class CutIn:
             raise ValueError("cut_ins: time must not be negative and duration must be positive")
         if self.behind < 1:
             raise ValueError("cut_ins.behind counts platoon members from 1 (the leader)")
+        check_range("cut_ins.time", self.time, 0.0, 1e6, "s")
+        check_range("cut_ins.duration", self.duration, 0.0, 1000.0, "s", low_open=True)
+        if self.at is not None:
+            check_range("cut_ins.at", self.at, 0.0, 1e7, "m")
 
 
 @dataclass(frozen=True)
@@ -81,7 +86,8 @@ class Flow:
     route : tuple of str
         Edges; empty for random trips between random edges of the network.
     vehicles_per_hour : float
-        Mean rate; departures are a Poisson process seeded by ``simulation.seed``.
+        Mean rate, (0, 36000]; departures are a Poisson process seeded by
+        ``simulation.seed``.
     begin, end : float
         Time span of the departures [s]; ``end`` 0 means the run's time limit.
     lane : str
@@ -91,7 +97,7 @@ class Flow:
     initial : int
         Vehicles already on the road at ``begin``: SUMO puts them at random free places
         along the route (random lanes), so a run starts in traffic instead of waiting for
-        the flow to fill the road. Needs a ``route``.
+        the flow to fill the road. Needs a ``route``. 0 .. 10000.
     """
 
     route: tuple[str, ...] = ()
@@ -113,6 +119,12 @@ class Flow:
             raise ValueError("traffic: need 0 <= begin <= end")
         if not self.speed_factor > 0.0:
             raise ValueError("traffic.speed_factor must be positive")
+        check_range("traffic.vehicles_per_hour", self.vehicles_per_hour, 0.0, 36000.0,
+                    "vehicles/h", low_open=True)
+        check_range("traffic.begin", self.begin, 0.0, 1e6, "s")
+        check_range("traffic.end", self.end, 0.0, 1e6, "s")
+        check_range("traffic.speed_factor", self.speed_factor, 0.0, 10.0, low_open=True)
+        check_range("traffic.initial", self.initial, 0, 10000)
 
 
 @dataclass(frozen=True)
@@ -134,3 +146,4 @@ class Removal:
     def __post_init__(self):
         if self.time < 0.0 or self.member < 1:
             raise ValueError("removals: time must not be negative and member counts from 1")
+        check_range("removals.time", self.time, 0.0, 1e6, "s")

@@ -34,9 +34,9 @@ import numpy as np
 
 from latcosim import fates
 from latcosim.assembly import assemble
-from latcosim.config import Config
+from latcosim.config import MAX_GRID_ROWS, Config
 from latcosim.curvature import drivable_curve, max_curvature
-from latcosim.exceptions import LatcosimError
+from latcosim.exceptions import ConfigError, LatcosimError
 from latcosim.fleet import group_configs, labels, platoon_count, vehicle_ids
 from latcosim.formation import (
     InsertionRefused,
@@ -112,6 +112,7 @@ def run(config: Config, progress: bool = True) -> Results:
         paths = [build_path(g) for g in configs]
         plans = [plan(path, g.platoon, g.vehicle.length, g.simulation.laps)
                  for g, path in zip(configs, paths)]
+        check_grid(configs, plans)
     sim = start_simulation(config, configs)
     message, complete, steps, groups = "", False, 0, []
     try:
@@ -127,6 +128,7 @@ def run(config: Config, progress: bool = True) -> Results:
             config, ids = adopt_platoon(sim, config)
             path = build_path(config)
             platoon, plan_ = adopted_state(sim, config, path, ids)
+            check_grid([config], [plan_])
             numbers, index = labels(config, 1, len(ids))
             groups = [Group(config, path, plan_, platoon, numbers, index)]
             groups[0].map_junctions(sim)
@@ -172,6 +174,18 @@ def run(config: Config, progress: bool = True) -> Results:
     results.meta["emergency_insertions"] = [v for v in sim.emergency_insertions()
                                             if v in members]
     return results
+
+
+def check_grid(configs: list[Config], plans) -> None:
+    """Refuse an arc-length grid whose ``errors.csv`` would exceed
+    :data:`latcosim.config.MAX_GRID_ROWS` rows (before the run, not after it)."""
+    rows = sum((p.window[1] - p.window[0]) / g.output.grid_spacing * len(p.l0)
+               for g, p in zip(configs, plans))
+    if rows > MAX_GRID_ROWS:
+        spacing = configs[0].output.grid_spacing * rows / MAX_GRID_ROWS
+        raise ConfigError(f"output.grid_spacing = {configs[0].output.grid_spacing:g} m gives "
+                          f"{rows:.3g} rows of errors.csv, more than {MAX_GRID_ROWS:g}: "
+                          f"use output.grid_spacing >= {spacing:.3g} m")
 
 
 def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPath],

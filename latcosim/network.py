@@ -28,7 +28,7 @@ class LaneChange:
     pos : float
         Lane position where the change starts [m, SUMO lane-length units].
     length : float
-        Length of the change along the edge [m], positive.
+        Length of the change along the edge [m], (0, 10000].
     to_lane : int
         Lane index after the change.
     at : float or None
@@ -242,8 +242,9 @@ def route_polyline(
     for change in lane_changes:
         if change.edge not in edges:
             raise NetworkError(f"lane change on edge '{change.edge}' which is not on the route")
-        if change.length <= 0.0:
-            raise NetworkError(f"lane change on '{change.edge}' needs a positive length")
+        if not 0.0 < change.length <= 10000.0:
+            raise NetworkError(f"lane change on '{change.edge}' needs a length in (0, 10000] m, "
+                               f"got {change.length!r}")
     parts: list[np.ndarray] = []
     described: list[dict] = []
     current = lane
