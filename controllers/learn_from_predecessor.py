@@ -31,7 +31,7 @@ class LearnFromPredecessor:
         self.chain = Chain(leaders)
         rows = self.chain.rows
         self.channel = (None if information.v2v.ideal else
-                        Channel(information.v2v, rows, information.seed))
+                        Channel(information.v2v, rows, information.seed, information.horizon))
         self.gains = gains
         self.parameters = parameters
         self.width = len(gains.k_lp)

@@ -68,8 +68,10 @@ class ChannelConfig:
 class Channel:
     """V2V links of ``rows`` sender-receiver pairs (row ``j``: vehicle ``j`` to ``j + 1``)."""
 
-    def __init__(self, config: ChannelConfig, rows: int, seed: int):
+    def __init__(self, config: ChannelConfig, rows: int, seed: int,
+                 horizon: float = float("inf")):
         self.config = config
+        self.horizon = horizon  # [s] messages arriving later can never be received
         self.rows = rows
         self.rng = np.random.default_rng(seed)
         self.bad = np.zeros(rows, dtype=bool)
@@ -102,6 +104,8 @@ class Channel:
         self.sent += self.rows
         self.lost += int(lost.sum())
         arrival = t + c.delay + (self.rng.random(self.rows) * c.jitter if c.jitter else 0.0)
+        if np.min(arrival) > self.horizon:
+            return  # arrives after the run's time limit: never received, not kept
         self.pending.append((np.broadcast_to(arrival, (self.rows,)).copy(), ~lost, l.copy(),
                              {k: v.copy() for k, v in values.items()}))
 
@@ -186,3 +190,19 @@ class Information:
     sensing: SensingConfig = SensingConfig()
     seed: int = 42
     path: object = None
+    horizon: float = float("inf")
+    """Time limit of the run [s]: V2V messages arriving after it are dropped when sent."""
+
+
+def channel_warnings(v2v: ChannelConfig, duration: float) -> list[str]:
+    """What a V2V setting means for a run of ``duration`` seconds when it lets no message
+    (or at most one) arrive; one sentence each."""
+    found = []
+    if v2v.delay >= duration:
+        found.append(f"v2v.delay = {v2v.delay:g} s is not shorter than the run's time limit "
+                     f"({duration:.0f} s): no V2V message arrives, LFP followers use their "
+                     "fallback u_l = k_ff kappa throughout")
+    elif v2v.rate > 0.0 and 1.0 / v2v.rate >= duration:
+        found.append(f"v2v.rate = {v2v.rate:g} Hz sends one message in the run's time limit "
+                     f"({duration:.0f} s): LFP followers use their fallback almost throughout")
+    return found

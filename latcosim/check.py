@@ -16,9 +16,13 @@ import pandas as pd
 from latcosim import config as configuration
 from latcosim.analysis import analyze
 from latcosim.exceptions import LatcosimError
-from latcosim.exports import read_table, table_file
+from latcosim.exports import read_table as read_export_table
+from latcosim.exports import table_file
+from latcosim.folder import config_file_name
 from latcosim.linear_platoon import predecessor_arrays, predecessors_after_leaving, simulate
 from latcosim.metrics import summarise
+from latcosim.readback import ResultsError, folder_of, read_meta, read_table
+from latcosim.results import strict_json
 
 MILD_CURVATURE = 0.1
 """|kappa| [1/m] up to which the small-angle linear model is expected to hold (R >= 10 m);
@@ -27,15 +31,33 @@ the test track's 7.4 m hairpin at 10 m/s (1.4 g, steer 0.4 rad) is beyond it."""
 
 def check(results: Path) -> dict:
     """Compare a results folder with the theory; returns the report (also written to disk)."""
-    results = Path(results)
-    for name in ("config.toml", "path.csv", "summary.csv", "meta.json"):
-        if not table_file(results, name.removesuffix(".csv")).is_file() and not (
-                results / name).is_file():
-            raise LatcosimError(f"{results} lacks {name}: give the folder of a latcosim run")
-    config = configuration.load_file(results / "config.toml")
-    meta = json.loads((results / "meta.json").read_text())
-    measured = read_table(results, "summary")
-    path = read_table(results, "path")
+    results = folder_of(results)
+    meta = read_meta(results)
+    config_file = results / config_file_name(meta)
+    if not config_file.is_file():
+        raise LatcosimError(f"{results} lacks {config_file.name}: give the folder of a "
+                            "latcosim run")
+    measured = read_table(results, "summary.csv")
+    path = read_table(results, "path.csv")
+    errors = read_table(results, "errors.csv")
+    window = meta.get("window")
+    if not (isinstance(window, dict) and all(isinstance(window.get(k), int | float)
+                                             for k in ("start", "end"))):
+        raise ResultsError(f"{results / 'meta.json'} has no window start and end: the file "
+                           "is damaged, run again")
+    if not meta.get("complete", False):
+        raise ResultsError(f"{results} holds an incomplete run ({meta.get('message', '')}): "
+                           "compare a complete one")
+    config = configuration.load_file(config_file)
+    try:
+        return _check(results, config, meta, measured, path, errors)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise ResultsError(f"cannot compare {results} with the theory: the tables do not fit "
+                           f"together ({type(exc).__name__}: {exc})") from None
+
+
+def _check(results: Path, config, meta: dict, measured: pd.DataFrame, path: pd.DataFrame,
+           errors: pd.DataFrame) -> dict:
     gains, vx = config.controller, config.platoon.speed
     if gains.strategy not in ("ff", "lfp"):
         raise LatcosimError(f"latcosim check compares ff and lfp runs with their linear model; "
@@ -49,7 +71,6 @@ def check(results: Path) -> dict:
         raise LatcosimError(f"{results} holds {measured['platoon'].nunique()} platoons: "
                             "check compares a run of one platoon with the theory")
     names = dict(zip(measured["index"], measured["vehicle"]))
-    errors = read_table(results, "errors")
     vehicles = config.platoon.vehicles
     relinked = _relinks(results, errors, vehicles)
     before = predecessor_arrays(relinked, l)
@@ -105,7 +126,8 @@ def check(results: Path) -> dict:
         "vehicles": table.to_dict(orient="records"),
     }
     table.to_csv(results / "theory_check.csv", index=False)
-    (results / "theory_check.json").write_text(json.dumps(report, indent=2) + "\n")
+    (results / "theory_check.json").write_text(
+        json.dumps(strict_json(report), indent=2, allow_nan=False) + "\n")
     return report
 
 
@@ -115,11 +137,11 @@ def _relinks(results: Path, errors: pd.DataFrame, vehicles: int) -> dict:
     length when its predecessor left."""
     if not table_file(results, "events").is_file():
         return {}
-    events = read_table(results, "events")
+    events = read_export_table(results, "events")
     events = events[events["kind"] == "member_left"]
     if events.empty:
         return {}
-    trajectory = read_table(results, "trajectory", columns=["t", "vehicle", "index", "l"])
+    trajectory = read_export_table(results, "trajectory", columns=["t", "vehicle", "index", "l"])
     index_of = dict(zip(trajectory["vehicle"], trajectory["index"]))
     left_at = {int(index_of[v]): float(t) for v, t in zip(events["vehicle"], events["t"])
                if v in index_of}

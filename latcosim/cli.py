@@ -98,6 +98,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="spacing between vehicles' C.G.s [m] (platoon.spacing; default: "
                           "20 m or a 1.6 s time gap at --speed, whichever is larger)")
     run.add_argument("--out", type=Path, help="results folder (overrides output.directory)")
+    run.add_argument("--overwrite", action="store_true",
+                     help="write into a folder that is not a latcosim result: only latcosim's "
+                          "own files are replaced (a config.toml it did not write stays)")
     run.add_argument("--set", dest="overrides", action="append", default=[],
                      metavar="KEY=VALUE", help="override a config key, e.g. platoon.vehicles=12")
     run.add_argument("--gui", action="store_true",
@@ -259,6 +262,9 @@ def _quick_config(args) -> dict:
 def _run(args) -> int:
     from latcosim import config as configuration
     from latcosim import cosim
+    from latcosim.interrupts import die_with_parent
+
+    die_with_parent()
 
     overrides = list(args.overrides)
     if args.gui:
@@ -273,18 +279,31 @@ def _run(args) -> int:
         config = configuration.load_file(args.config, overrides)
     else:
         config = configuration.load(_quick_config(args), Path.cwd(), overrides)
-    results = cosim.run(config, progress=not args.quiet)
-    out = results.export(Path(config.output.directory))
+    from latcosim import interrupts
+    from latcosim.folder import claim, read_meta
+
+    with claim(Path(config.output.directory), args.overwrite) as held:
+        log = held.folder / "sumo.log"
+        if log.is_file() and read_meta(held.folder) is not None:
+            log.unlink()  # an earlier run's
+        results = cosim.run(config, progress=not args.quiet, sumo_log=log)
+        interrupts.defer()
+        out = results.export(held.folder, held, interrupted=interrupts.received)
+        if log.is_file() and log.stat().st_size == 0:
+            log.unlink()
     if not args.quiet:
         print(results.report())
     print(f"results: {out}")
+    if results.meta.get("sumo_log"):
+        print(f"latcosim: {results.meta['sumo_log']}", file=sys.stderr)
     if config.output.figures and len(results.summary):
         from latcosim.plots import plot_results
 
         print(f"figures: {plot_results(out)[0].parent}")
     if not results.complete:
-        interrupted = results.meta.get("message", "").startswith("interrupted")
-        print(f"latcosim: run incomplete: {results.meta.get('message')}", file=sys.stderr)
+        message = results.meta.get("message", "")
+        interrupted = message.startswith(("interrupted", "terminated"))
+        print(f"latcosim: run incomplete: {message}", file=sys.stderr)
         return EXIT_INTERRUPTED if interrupted else EXIT_USAGE
     return 0
 
@@ -465,17 +484,75 @@ COMMANDS = {"run": _run, "plot": _plot, "analyze": _analyze, "design": _design, 
             "config": _config, "sweep": _sweep, "bench": _bench}
 
 
+EXIT_INTERNAL = 1
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``latcosim`` console script."""
+    """Entry point of the ``latcosim`` console script.
+
+    Every failure is one line on standard error: the user's input (exit status 2), an
+    interrupt (130), a file the system refuses (2), or an internal error (1; its traceback
+    goes to a file named in the line).
+    """
+    import warnings
+
+    from latcosim import interrupts
+
     args = _parser().parse_args(argv)
-    try:
-        return COMMANDS[args.command](args)
-    except LatcosimError as exc:
-        print(f"latcosim: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("latcosim: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    interrupts.install(raising=False)
+    with warnings.catch_warnings():
+        # numpy's floating-point warnings are not the user's business; results that are
+        # not finite are reported as such.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            _preload(args.command)
+            interrupts.arm()
+            return COMMANDS[args.command](args)
+        except LatcosimError as exc:
+            print(f"latcosim: error: {exc}".splitlines()[0], file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            print("latcosim: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            print(f"latcosim: error: {where}{exc.strerror or exc}", file=sys.stderr)
+            return EXIT_USAGE
+        except MemoryError:
+            print("latcosim: error: out of memory: use a smaller run (fewer vehicles, laps or "
+                  "grid points)", file=sys.stderr)
+            return EXIT_USAGE
+        except Exception as exc:  # noqa: BLE001 - one line, the traceback kept in a file
+            if interrupts.received():  # e.g. an ImportError made of a KeyboardInterrupt
+                print("latcosim: interrupted", file=sys.stderr)
+                return EXIT_INTERRUPTED
+            import tempfile
+            import traceback
+
+            with tempfile.NamedTemporaryFile("w", prefix="latcosim-traceback-", suffix=".txt",
+                                             delete=False) as file:
+                traceback.print_exc(file=file)
+            print(f"latcosim: internal error: {type(exc).__name__}: {exc}".splitlines()[0]
+                  + f" (traceback in {file.name}; please report it)", file=sys.stderr)
+            return EXIT_INTERNAL
+        finally:
+            interrupts.restore()
+
+
+def _preload(command: str) -> None:
+    """Import the heavy modules of ``command`` while a signal is only noted (see
+    :func:`latcosim.interrupts.install`)."""
+    import numpy  # noqa: F401
+    import pandas  # noqa: F401
+
+    if command == "run":
+        import pyarrow.csv  # noqa: F401
+
+        from latcosim import cosim  # noqa: F401
+        try:
+            import libsumo  # noqa: F401
+        except ImportError:
+            pass
 
 
 if __name__ == "__main__":

@@ -21,8 +21,8 @@ from latcosim.channel import ChannelConfig, SensingConfig
 from latcosim.config_tables import CutIn, Flow, PlatoonEntry, Removal
 from latcosim.exceptions import ConfigError, LatcosimError
 from latcosim.lanes import parse_lane
-from latcosim.ranges import MAX_INTEGER, MAX_NUMBER, check_range
 from latcosim.network import LaneChange
+from latcosim.ranges import MAX_INTEGER, MAX_NUMBER, check_range
 from latcosim.vehicle import BicycleParameters
 
 if sys.version_info >= (3, 11):
@@ -76,7 +76,7 @@ class RoadConfig:
         longest of 1 .. 43 m that keeps the path within 0.15 m of the shape points; 1 m is
         what the paper's finely drawn test track is made for. Either way, where the lanes
         are drawn tighter than the vehicle can steer (``vehicle.max_steer``), the path
-        rounds them. Range (0, 200] m.
+        rounds them. Range [0.01, 200] m.
     """
 
     net: str = ""
@@ -94,8 +94,8 @@ class RoadConfig:
     smoothing_length: float | None = None
 
     def __post_init__(self):
-        if self.smoothing_length is not None and not 0.0 < self.smoothing_length <= 200.0:
-            raise ValueError("road.smoothing_length must be in (0, 200] m (leave it out to "
+        if self.smoothing_length is not None and not 0.01 <= self.smoothing_length <= 200.0:
+            raise ValueError("road.smoothing_length must be in [0.01, 200] m (leave it out to "
                              "adapt it to the network)")
         parse_lane(self.lane)
         if bool(self.route_file) != bool(self.route_id):

@@ -29,14 +29,16 @@ those of a plain SUMO run by that mismatch, while speeds stay SUMO's car-followi
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
-from latcosim import fates
+from latcosim import fates, interrupts
 from latcosim.assembly import assemble
+from latcosim.channel import channel_warnings
 from latcosim.config import MAX_GRID_ROWS, Config
 from latcosim.curvature import drivable_curve, max_curvature
-from latcosim.exceptions import ConfigError, LatcosimError
+from latcosim.exceptions import ConfigError, LatcosimError, NetworkError
 from latcosim.fleet import group_configs, labels, platoon_count, vehicle_ids
 from latcosim.formation import (
     InsertionRefused,
@@ -48,6 +50,7 @@ from latcosim.formation import (
     type_id,
 )
 from latcosim.group import Group
+from latcosim.interrupts import Terminated
 from latcosim.lanes import plan_lanes
 from latcosim.network import read_network, route_polyline
 from latcosim.path import DesiredPath, read_polyline
@@ -100,11 +103,12 @@ def lane_polyline(net, config: Config):
                           vehicle_class=vehicle_class, entries=lanes.entries), lanes.compressed
 
 
-def run(config: Config, progress: bool = True) -> Results:
+def run(config: Config, progress: bool = True, sumo_log: Path | None = None) -> Results:
     """Run one co-simulation; returns its results, marked incomplete if it was cut short.
 
     A ``KeyboardInterrupt`` or a :class:`LatcosimError` during the loop ends the run with
     what was recorded so far (``meta["complete"] = False`` and ``meta["message"]``).
+    ``sumo_log``: a file for everything SUMO prints (summarised in ``meta["sumo_log"]``).
     """
     wall = time.perf_counter()
     configs = group_configs(config)
@@ -113,12 +117,17 @@ def run(config: Config, progress: bool = True) -> Results:
         plans = [plan(path, g.platoon, g.vehicle.length, g.simulation.laps)
                  for g, path in zip(configs, paths)]
         check_grid(configs, plans)
-    sim = start_simulation(config, configs)
-    message, complete, steps, groups = "", False, 0, []
+    sim = start_simulation(config, configs, log=sumo_log)
+    message, complete, steps, groups, warned = "", False, 0, [], []
     try:
         if config.traffic:
-            edges = [e.getID() for e in read_network(config.road.net).getEdges()
-                     if e.allows("passenger")]
+            network = read_network(config.road.net)
+            for k, flow in enumerate(config.traffic):
+                unknown = [e for e in flow.route if not network.hasEdge(e)]
+                if unknown:
+                    raise NetworkError(f"traffic[{k}].route edge '{unknown[0]}' is not in the "
+                                       "network: fix the flow's route (edge ids of road.net)")
+            edges = [e.getID() for e in network.getEdges() if e.allows("passenger")]
             horizon = config.simulation.max_time or 3600.0
             add_traffic(sim, config, edges, sim.time() + horizon)
         if config.platoon.source == "insert":
@@ -132,11 +141,13 @@ def run(config: Config, progress: bool = True) -> Results:
             numbers, index = labels(config, 1, len(ids))
             groups = [Group(config, path, plan_, platoon, numbers, index)]
             groups[0].map_junctions(sim)
+        warned = _warn_channels(groups, sim.time())
         try:
             steps = loop(sim, groups, progress)
             complete = True
-        except KeyboardInterrupt:
-            message = f"interrupted at t = {sim.time():.2f} s"
+        except KeyboardInterrupt as exc:
+            what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+            message = f"{what} at t = {sim.time():.2f} s"
         except VehicleLost as exc:
             message = f"every platoon member left the run by t = {sim.time():.2f} s"
             for group in groups:
@@ -146,6 +157,7 @@ def run(config: Config, progress: bool = True) -> Results:
                         "kind": "member_left", "detail": message})
         except LatcosimError as exc:
             message = str(exc)
+        interrupts.defer()  # from here a signal lets the results be written (as incomplete)
         end = sim.time()
         for group in groups:
             group.members = group.roster(end)
@@ -165,15 +177,35 @@ def run(config: Config, progress: bool = True) -> Results:
     finally:
         sumo_version = sim.version()
         sim.close()
+    said = sim.log_summary()
     if not groups:
-        raise LatcosimError(message or "no platoon was inserted")
+        raise LatcosimError((message or "no platoon was inserted") + (f" ({said})" if said else ""))
     results = assemble(config, groups, complete, message, sumo_version, steps,
                        time.perf_counter() - wall)
     members = {v for g in groups for v in g.platoon.ids} | {v for g in groups
                                                           for v in g.platoon.left}
     results.meta["emergency_insertions"] = [v for v in sim.emergency_insertions()
                                             if v in members]
+    if said:
+        results.meta["sumo_log"] = said
+    if warned:
+        results.meta["warnings"] = warned
     return results
+
+
+def _warn_channels(groups: list[Group], now: float) -> list[str]:
+    """Warn (standard error, and returned for ``meta.json``) about V2V settings under which
+    no message arrives in the run."""
+    import sys
+
+    found = []
+    for group in groups:
+        if group.config.controller.strategy == "lfp":
+            found += channel_warnings(group.config.v2v, group.max_time - now)
+    found = list(dict.fromkeys(found))
+    for text in found:
+        print(f"latcosim: warning: {text}", file=sys.stderr)
+    return found
 
 
 def check_grid(configs: list[Config], plans) -> None:

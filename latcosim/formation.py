@@ -173,7 +173,8 @@ def type_id(group: int) -> str:
     return TYPE_ID if group == 0 else f"{TYPE_ID}_{group}"
 
 
-def start_simulation(config: Config, groups: list[Config] | None = None) -> Simulation:
+def start_simulation(config: Config, groups: list[Config] | None = None,
+                     log: Path | None = None) -> Simulation:
     """Start SUMO for ``config`` (its .sumocfg if any); inserted platoons with a car-following
     model other than Krauss get their vehicle types (one per group) from an additional
     file."""
@@ -188,7 +189,7 @@ def start_simulation(config: Config, groups: list[Config] | None = None) -> Simu
         files = additional_files(road.sumocfg) + [platoon_type_file(groups or [config])]
         extra += ["--additional-files", ",".join(files)]
     return Simulation(road.net, s.step, s.seed, s.lateral_resolution,
-                      sumocfg=road.sumocfg or None, gui=s.gui, extra=extra)
+                      sumocfg=road.sumocfg or None, gui=s.gui, extra=extra, log=log)
 
 
 def platoon_type_file(groups: list[Config]) -> str:

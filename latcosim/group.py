@@ -15,6 +15,7 @@ from controllers.registry import make_controller
 from latcosim import fates, vehicle
 from latcosim.channel import Information
 from latcosim.config import Config
+from latcosim.exceptions import LatcosimError
 from latcosim.footprint import CHECK_STEPS, Footprints
 from latcosim.path import DesiredPath, wrap_angle
 from latcosim.platoon import Plan, Platoon
@@ -25,6 +26,8 @@ from latcosim.sumo import Simulation, VehicleLost
 from latcosim.stall import Stalled, StallWatch
 from latcosim.surroundings import NEARBY_RADIUS, Surroundings
 from latcosim.tracking import error_rates
+
+HALF_PI = 0.5 * np.pi
 
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
 
@@ -43,6 +46,21 @@ matched to its own route wherever it is: its arc length on the path no longer te
 it is on SUMO's lanes (an FF follower cutting a hairpin 3 m inside reaches the lane's end
 8 m before its arc length reaches the junction), and a pose matched to the nearest lane
 there makes SUMO cut its route to that one edge, at whose end it leaves the simulation."""
+
+LATERAL_ACCELERATION_LIMIT = 30.0
+"""|r| max(vx, 3 m/s) [m/s^2] beyond which a vehicle has diverged: three times what tyres
+can give (about 1 g), so only an unstable loop reaches it."""
+
+STEER_RATE_LIMIT = 10.0
+"""Steering rate [rad/s] (road wheels, 25 times a fast actuator's) that, kept up for
+:data:`CHATTER_STEPS` steps, is an oscillating (sampled-unstable) loop."""
+
+CHATTER_STEPS = 50
+"""Steps in a row beyond :data:`STEER_RATE_LIMIT` that end the run."""
+
+
+class Diverged(LatcosimError):
+    """A vehicle's state left what a car can do; the run ends before SUMO gets the pose."""
 
 
 def junction_map(sim: Simulation, path: DesiredPath) -> np.ndarray:
@@ -85,9 +103,12 @@ class Group:
         self.number = number
         p = config.vehicle
         seed = config.simulation.seed + 1000 * number
+        self.max_time = config.simulation.max_time or (
+            (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
         self.controller = make_controller(config.controller, p, index == 1,
                                           config.platoon.initial_spacing(p.length),
-                                          Information(config.v2v, config.sensing, seed, path))
+                                          Information(config.v2v, config.sensing, seed, path,
+                                                      horizon=self.max_time))
         self.recorder = recorder or Recorder(platoon.ids, labels={"platoon": platoon_numbers,
                                                                   "index": index})
         self.surroundings = Surroundings(config, platoon.ids, path)
@@ -108,14 +129,13 @@ class Group:
         groups)."""
         self._watching = False
         self.previous: np.ndarray | None = None
+        self.chatter = 0
         self.junctions: np.ndarray | None = None
         cap = config.platoon.max_lateral_acceleration
         self.speed_cap = None if cap is False else SpeedCap.of_path(
             path, float(cap), config.platoon.curve_deceleration)
         """The curvature speed cap (:mod:`latcosim.speed_cap`), None when it is off."""
         self.wide: np.ndarray | bool = False
-        self.max_time = config.simulation.max_time or (
-            (plan_.finish - float(np.min(plan_.l0))) / config.platoon.speed * 2.0 + 60.0)
 
     def map_junctions(self, sim: Simulation) -> None:
         """Find where the group's desired path crosses junctions (see :meth:`on_route`)."""
@@ -182,9 +202,52 @@ class Group:
             end = np.minimum(np.maximum(2.0 * steer - self.previous, -p.max_steer), p.max_steer)
             ramp = (end - steer) / dt
         self.previous = steer
-        platoon.state = vehicle.step(state, steer, vx, dt, p, ramp)
+        new = vehicle.step(state, steer, vx, dt, p, ramp)
+        self._check(new, e_heading, vx, ramp, t)
+        platoon.state = new
         xf, yf = vehicle.front_bumper(platoon.state, p)
         return xf, yf, vehicle.sumo_angle(platoon.state[:, vehicle.PSI])
+
+    def _check(self, state: np.ndarray, e_heading: np.ndarray, vx: np.ndarray, ramp,
+               t: float) -> None:
+        """End the run (:class:`Diverged`) if the new state is not finite, a vehicle has
+        turned around (|e_heading| > pi/2) or yaws beyond
+        :data:`LATERAL_ACCELERATION_LIMIT`, or the steering has chattered beyond
+        :data:`STEER_RATE_LIMIT` for :data:`CHATTER_STEPS` steps. One vectorised test per
+        step; the reason is worked out only when it fails."""
+        if not len(vx):
+            return
+        r = state[:, vehicle.R]
+        if not (np.isfinite(state.sum()) and np.abs(e_heading).max() <= HALF_PI
+                and (np.abs(r) * np.maximum(vx, 3.0)).max() <= LATERAL_ACCELERATION_LIMIT):
+            finite = np.isfinite(state).all(axis=1)
+            lateral = np.abs(r) * np.maximum(vx, 3.0)
+            if not finite.all():
+                k, reason = int(np.argmin(finite)), "its state is not finite"
+            elif not np.abs(e_heading).max() <= HALF_PI:
+                k = int(np.argmax(np.abs(e_heading)))
+                reason = f"it has turned around: heading error {e_heading[k]:.2f} rad"
+            else:
+                k = int(np.argmax(lateral))
+                reason = (f"yaw rate {r[k]:.2f} rad/s at {vx[k]:.1f} m/s, beyond what tyres "
+                          "can give")
+            self._diverged(k, t, reason)
+        if np.ndim(ramp) and len(ramp) and np.abs(ramp).max() > STEER_RATE_LIMIT:
+            self.chatter += 1
+            if self.chatter >= CHATTER_STEPS:
+                k = int(np.argmax(np.abs(ramp)))
+                self._diverged(k, t, f"its steering has oscillated faster than "
+                                     f"{STEER_RATE_LIMIT:g} rad/s for {CHATTER_STEPS} steps")
+        elif self.chatter:
+            self.chatter = 0
+
+    def _diverged(self, k: int, t: float, reason: str) -> None:
+        vid = self.platoon.ids[k]
+        self.platoon.events.append({"t": t, "l": float(self.platoon.l[k]), "vehicle": vid,
+                                    "kind": "diverged", "detail": reason})
+        raise Diverged(f"vehicle {vid} diverged at t = {t:.2f} s ({reason}): the closed loop is "
+                       "unstable, so the run stops before SUMO gets the pose; check the "
+                       "controller gains (controller.k_p, k_d, k_lp, k_ld) and simulation.step")
 
     def after_step(self, sim: Simulation, t: float, steps: int) -> None:
         """Checks after SUMO's step: surroundings every step; clearance (with traffic or

@@ -8,7 +8,6 @@ effects.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -30,20 +29,19 @@ _REQUIRED = ("path.csv", "trajectory.csv", "errors.csv", "summary.csv")
 
 
 def _read_csv(results_dir: Path, name: str) -> pd.DataFrame:
-    """Read one table (``name.csv`` or ``name.parquet``) of a results folder, raising a clear
-    error if it is missing."""
-    from latcosim.exports import read_table
+    """Read one table of a results folder; one-line :class:`ResultsError` if it is missing
+    or damaged."""
+    from latcosim.readback import read_table
 
-    return read_table(results_dir, name.removesuffix(".csv"))
+    return read_table(results_dir, name, rows=name != "trajectory.csv")
 
 
 def _read_meta(results_dir: Path) -> dict[str, Any]:
-    """Read ``meta.json`` if present; an empty dict otherwise."""
-    file = results_dir / "meta.json"
-    if not file.is_file():
-        return {}
-    meta = json.loads(file.read_text(encoding="utf-8"))
-    return meta if isinstance(meta, dict) else {}
+    """Read ``meta.json`` if present (an empty dict otherwise: the figures then carry no
+    verdict); raise if it is damaged."""
+    from latcosim.readback import read_meta
+
+    return read_meta(results_dir, required=(results_dir / "meta.json").exists())
 
 
 def _strategy(meta: dict[str, Any]) -> str | None:
@@ -412,7 +410,10 @@ def plot_results(results_dir: Path, out_dir: Path | None = None,
     Raises
     ------
     FileNotFoundError
-        If ``results_dir`` or one of the required CSV files is missing.
+        If ``results_dir`` does not exist.
+    latcosim.readback.ResultsError
+        If a required CSV file is missing or damaged, or ``meta.json`` is damaged (one line
+        naming the file and what is wrong).
     """
     import matplotlib
 
@@ -422,13 +423,19 @@ def plot_results(results_dir: Path, out_dir: Path | None = None,
     results_dir = Path(results_dir)
     if not results_dir.is_dir():
         raise FileNotFoundError(f"results folder {results_dir} does not exist")
-    path, trajectory, errors, summary = (_read_csv(results_dir, name) for name in _REQUIRED)
+    from latcosim.readback import ResultsError
+
     meta = _read_meta(results_dir)
+    path, trajectory, errors, summary = (_read_csv(results_dir, name) for name in _REQUIRED)
     out_dir = Path(out_dir) if out_dir is not None else results_dir / "figures"
     out_dir.mkdir(parents=True, exist_ok=True)
-    if "platoon" in summary and summary["platoon"].nunique() > 1:
-        return _plot_platoons(path, trajectory, errors, summary, meta, out_dir, file_format)
-    return _plot_tables(path, trajectory, errors, summary, meta, out_dir, file_format)
+    try:
+        if "platoon" in summary and summary["platoon"].nunique() > 1:
+            return _plot_platoons(path, trajectory, errors, summary, meta, out_dir, file_format)
+        return _plot_tables(path, trajectory, errors, summary, meta, out_dir, file_format)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise ResultsError(f"cannot plot {results_dir}: its tables do not fit together "
+                           f"({type(exc).__name__}: {exc})".splitlines()[0]) from None
 
 
 def _plot_platoons(path, trajectory, errors, summary, meta, out_dir: Path,

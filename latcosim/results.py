@@ -34,8 +34,6 @@ from pathlib import Path
 import pandas as pd
 import tomli_w
 
-from latcosim.exceptions import LatcosimError
-
 
 class LazyTable:
     """A table produced in parts (one per vehicle) on demand: :meth:`frame` joins them
@@ -64,7 +62,43 @@ SLICE_ROWS = 16384
 """Rows encoded at a time by one thread of :func:`write_csv`."""
 
 
-def write_csv(parts, file: Path) -> int:
+EMPTY_HEADERS = {
+    "trajectory.csv": ["t", "vehicle", "index", "x", "y", "heading", "speed", "steer", "l",
+                       "e_lat", "e_heading", "vy", "r", "off_road", "platoon"],
+    "errors.csv": ["vehicle", "index", "l", "e_lat", "e_heading", "steer", "speed", "t",
+                   "platoon"],
+    "summary.csv": ["vehicle", "index", "l2_e_lat", "l2_e", "max_abs_e_lat", "ratio_e_lat",
+                    "ratio_e", "platoon", "min_lateral_clearance"],
+    "events.csv": ["t", "l", "vehicle", "kind", "detail"],
+    "path.csv": ["l", "x", "y", "heading", "curvature"],
+}
+"""Header of a table with no rows (an incomplete run), so that every file parses."""
+
+
+def _with_header(frame: pd.DataFrame, name: str) -> pd.DataFrame:
+    if len(frame.columns) == 0:
+        return pd.DataFrame(columns=EMPTY_HEADERS[name])
+    return frame
+
+
+def strict_json(value):
+    """``value`` with every non-finite float replaced by None (strict JSON has no NaN)."""
+    import math
+
+    if isinstance(value, dict):
+        return {str(k): strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    if hasattr(value, "item") and callable(value.item) and getattr(value, "ndim", 1) == 0:
+        value = value.item()  # numpy scalars
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return str(value)
+
+
+def write_csv(parts, file: Path, header: list[str] | None = None) -> int:
     """Write DataFrames with equal columns to one CSV file; returns the number of rows.
 
     pyarrow encodes slices of :data:`SLICE_ROWS` rows on a few threads (it releases the GIL)
@@ -89,6 +123,8 @@ def write_csv(parts, file: Path) -> int:
     with open(file, "wb") as out, ThreadPoolExecutor(threads) as pool:
         pending: deque = deque()
         for part in parts:
+            if len(part.columns) == 0:
+                continue
             table = pa.Table.from_pandas(part, preserve_index=False)
             if schema is None:
                 schema = table.schema
@@ -103,8 +139,18 @@ def write_csv(parts, file: Path) -> int:
         while pending:
             out.write(pending.popleft().result())
     if schema is None:
-        pd.DataFrame().to_csv(file, index=False)
+        names = header if header is not None else EMPTY_HEADERS.get(Path(file).name, [])
+        Path(file).write_text(",".join(names) + "\n")
     return rows
+
+
+def strict_toml(value):
+    """A config dict for ``tomli_w`` (None values dropped)."""
+    if isinstance(value, dict):
+        return {k: strict_toml(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list | tuple):
+        return [strict_toml(v) for v in value]
+    return value
 
 
 def _frame(table) -> pd.DataFrame:
@@ -148,36 +194,72 @@ class Results:
         """The run reached its planned end."""
         return bool(self.meta.get("complete", False))
 
-    def export(self, directory: Path) -> Path:
-        """Write every table and the metadata into ``directory`` (created if needed)."""
-        directory = Path(directory)
+    def export(self, directory: Path, claim=None, overwrite: bool = False,
+               interrupted: Callable[[], bool] | None = None) -> Path:
+        """Write every table and the metadata into ``directory`` atomically
+        (:func:`latcosim.folder.write_atomically`).
+
+        ``claim`` is the folder's :class:`latcosim.folder.Claim` taken before the run; without
+        one the folder is claimed now (refused if it holds someone else's files, unless
+        ``overwrite``). ``interrupted``, asked just before ``meta.json`` is written, marks the
+        result incomplete if it returns true (a Ctrl-C or SIGTERM during the export).
+        """
+        from latcosim import folder as folders
+
+        own = claim is None
+        if own:
+            claim = folders.claim(Path(directory), overwrite)
         try:
-            directory.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise LatcosimError(f"cannot create results folder {directory}: {exc.strerror}") from None
-        output = self.meta.get("config", {}).get("output", {})
-        if output.get("format", "csv") == "parquet":
-            from latcosim.exports import write_parquet
+            config_name = claim.config_name
+            meta = dict(self.meta)
 
-            for name, table in (("path", self.path), ("trajectory", self._trajectory),
-                                ("errors", self._errors), ("summary", self.summary),
-                                ("events", self.events)):
-                if table is not None:
-                    write_parquet(_parts(table), directory / f"{name}.parquet")
-        else:
-            self.path.to_csv(directory / "path.csv", index=False)
-            write_csv(_parts(self._trajectory), directory / "trajectory.csv")
-            write_csv(_parts(self._errors), directory / "errors.csv")
-            self.summary.to_csv(directory / "summary.csv", index=False)
-            if self.events is not None:
-                self.events.to_csv(directory / "events.csv", index=False)
-        if output.get("fcd"):
-            from latcosim.exports import write_fcd
+            def write_meta(file: Path) -> None:
+                if interrupted is not None and interrupted() and meta.get("complete"):
+                    meta["complete"] = False
+                    meta["message"] = "interrupted during the export: the run finished, " \
+                                      "but its files may not be the whole result"
+                    self.meta.update(complete=False, message=meta["message"])
+                meta[folders.MARKER] = {"format": folders.FORMAT, "config_file": config_name}
+                file.write_text(json.dumps(strict_json(meta), indent=2, allow_nan=False) + "\n")
 
-            write_fcd(self.trajectory, self.meta, directory / "fcd.xml")
-        (directory / "meta.json").write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
-        (directory / "config.toml").write_bytes(tomli_w.dumps(self.meta["config"]).encode())
-        return directory
+            events = self.events if self.events is not None else pd.DataFrame()
+            output = self.meta.get("config", {}).get("output", {})
+            if output.get("format", "csv") == "parquet":
+                from latcosim.exports import write_parquet
+
+                def parquet(table, name):
+                    return lambda f: write_parquet(
+                        [_with_header(table, f"{name}.csv")] if isinstance(table, pd.DataFrame)
+                        else _parts(table), f)
+
+                writers = {f"{name}.parquet": parquet(table, name) for name, table in (
+                    ("path", self.path), ("trajectory", self._trajectory),
+                    ("errors", self._errors), ("summary", self.summary), ("events", events))}
+            else:
+                writers = {
+                    "path.csv": lambda f: _with_header(self.path, "path.csv").to_csv(
+                        f, index=False),
+                    "trajectory.csv": lambda f: write_csv(_parts(self._trajectory), f),
+                    "errors.csv": lambda f: write_csv(_parts(self._errors), f),
+                    "summary.csv": lambda f: _with_header(self.summary, "summary.csv").to_csv(
+                        f, index=False),
+                    "events.csv": lambda f: _with_header(events, "events.csv").to_csv(
+                        f, index=False),
+                }
+            if output.get("fcd"):
+                from latcosim.exports import write_fcd
+
+                writers["fcd.xml"] = lambda f: write_fcd(self.trajectory, self.meta, f)
+            writers[config_name] = lambda f: f.write_bytes(
+                tomli_w.dumps(strict_toml(self.meta["config"])).encode())
+            writers["meta.json"] = write_meta
+            stale = tuple(n for n in folders.OWN_FILES if claim.own_config or n != "config.toml")
+            folders.write_atomically(claim.folder, writers, stale)
+            claim.written = True
+        finally:
+            if own:
+                claim.release()
+        return claim.folder
 
     def report(self) -> str:
         """Human-readable per-vehicle L2 norms and the verdict."""

@@ -8,6 +8,7 @@ the network frame, angles are degrees clockwise from north. Callers convert with
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,12 +90,22 @@ class Simulation:
         Run sumo-gui through TraCI (needs a display) instead of libsumo.
     extra : list of str
         Further SUMO options.
+    log : Path or None
+        A file that receives everything SUMO prints (its ``Error:`` and other lines go to
+        the process's standard error otherwise) while the simulation runs; see
+        :meth:`log_summary`.
     """
 
     def __init__(self, net: Path, step: float, seed: int, lateral_resolution: float,
                  sumocfg: Path | None = None, gui: bool = False,
-                 extra: list[str] | tuple[str, ...] | None = None):
+                 extra: list[str] | tuple[str, ...] | None = None, log: Path | None = None):
+        self.log = Path(log) if log is not None else None
+        self._saved_stderr: tuple[int, object] | None = None
         if gui:
+            if sys.platform.startswith("linux") and not (
+                    os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                raise LatcosimError("--gui (simulation.gui) needs a display, and DISPLAY is not "
+                                    "set: run without --gui, or under xvfb-run")
             import sumolib
             import traci
 
@@ -118,11 +129,15 @@ class Simulation:
             "--lateral-resolution", repr(lateral_resolution),
             *[item for name, value in defaults for item in (f"--{name}", value)],
         ] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + extra
+        self._capture()
         try:
             self._sumo.start(args)
         except Exception as exc:  # noqa: BLE001 - libsumo and traci raise their own types
+            self._release()
             where = sumocfg or net
-            raise NetworkError(f"SUMO could not start on {where}: {exc}".splitlines()[0]) from None
+            said = self.log_summary()
+            raise NetworkError(f"SUMO could not start on {where}: {exc}".splitlines()[0]
+                               + (f" ({said})" if said else "")) from None
         self._vehicle = self._sumo.vehicle
         self._simulation = self._sumo.simulation
         self._lane_widths: dict[str, float] = {}
@@ -146,7 +161,10 @@ class Simulation:
         if self._closed:
             return
         self._closed = True
-        self._sumo.close()
+        try:
+            self._sumo.close()
+        finally:
+            self._release()
         if self._error_log and Path(self._error_log).is_file():
             self.errors = Path(self._error_log).read_text(errors="replace").splitlines()
             Path(self._error_log).unlink(missing_ok=True)
@@ -181,6 +199,46 @@ class Simulation:
     def lane_length(self, edge: str, lane: int) -> float:
         """Length of a lane [m] (SUMO's lane length)."""
         return float(self._sumo.lane.getLength(f"{edge}_{lane}"))
+
+    def _capture(self) -> None:
+        """Send file descriptor 2 (where SUMO's C++ code prints) to :attr:`log`; Python's
+        ``sys.stderr`` keeps writing to the terminal."""
+        if self.log is None:
+            return
+        sys.stderr.flush()
+        saved = os.dup(2)
+        target = os.open(self.log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        os.dup2(target, 2)
+        os.close(target)
+        previous = sys.stderr
+        sys.stderr = os.fdopen(os.dup(saved), "w", buffering=1, errors="replace")
+        self._saved_stderr = (saved, previous)
+
+    def _release(self) -> None:
+        if self._saved_stderr is None:
+            return
+        saved, previous = self._saved_stderr
+        self._saved_stderr = None
+        mine = sys.stderr
+        mine.flush()
+        os.dup2(saved, 2)
+        os.close(saved)
+        sys.stderr = previous
+        mine.close()
+
+    def log_summary(self) -> str:
+        """One line on what SUMO printed into :attr:`log` ('' if nothing of note): the
+        number of error and warning lines, the first error, and the file."""
+        if self.log is None or not self.log.is_file():
+            return ""
+        lines = self.log.read_text(errors="replace").splitlines()
+        errors = [line for line in lines if line.startswith("Error:")]
+        warnings = [line for line in lines if line.startswith("Warning:")]
+        if not errors and not warnings:
+            return ""
+        first = (errors or warnings)[0][:160]
+        return (f"SUMO printed {len(errors)} error(s) and {len(warnings)} warning(s), first: "
+                f"'{first}'; all in {self.log}")
 
     def time(self) -> float:
         """Simulation time [s]."""

@@ -24,7 +24,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import shutil
 import signal
 import subprocess
 import sys
@@ -37,10 +36,12 @@ import numpy as np
 import pandas as pd
 
 from latcosim.exceptions import LatcosimError
+from latcosim.interrupts import PARENT_ENV
 from latcosim.sweep_plan import Point, Sweep, expand, load_sweep, render
 
 STATUSES = ("ok", "failed", "incomplete")
-"""Outcomes recorded in ``done.json``; ``interrupted`` runs record nothing (they rerun)."""
+"""Outcomes recorded in ``done.json``; ``interrupted`` runs record nothing (they rerun), nor
+do ``busy`` ones (their folder is held by another live process: left alone)."""
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -84,6 +85,8 @@ def _outcome(returncode: int, run_dir: Path) -> tuple[str, str]:
     if returncode == EXIT_USAGE and meta and meta.get("complete") is False:
         return "incomplete", str(meta.get("message", ""))
     last = _last_line(run_dir / "stderr.txt")
+    if last == "KeyboardInterrupt":  # SIGINT while Python was still starting the run
+        return "interrupted", "interrupted"
     if returncode < 0:
         name = signal.Signals(-returncode).name
         return "failed", f"killed by {name}" + (f" after: {last}" if last else "")
@@ -98,12 +101,17 @@ def run_point(point: Point) -> dict:
     one, or a Dask worker).
     An interrupted run (SIGINT) gets status ``interrupted`` and no ``done.json``.
     """
+    from latcosim.folder import clear_for_rerun
+
     run_dir = Path(point.run_dir)
     if _STOP.is_set():
         return {"hash": point.hash, "status": "interrupted", "error": "interrupted"}
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True)
+    if run_dir.is_dir() and not clear_for_rerun(run_dir):
+        return {"hash": point.hash, "status": "busy",
+                "error": f"{run_dir} is held by another live latcosim process: left alone"}
+    if run_dir.exists() and not run_dir.is_dir():
+        run_dir.unlink()
+    run_dir.mkdir(parents=True, exist_ok=True)
     command = [sys.executable, "-m", "latcosim.cli", "run", point.base]
     for override in point.overrides:
         command += ["--set", override]
@@ -112,7 +120,8 @@ def run_point(point: Point) -> dict:
     try:
         with open(run_dir / "stdout.txt", "w") as out, open(run_dir / "stderr.txt", "w") as err:
             process = subprocess.Popen(command, stdout=out, stderr=err, cwd=run_dir,
-                                       start_new_session=True)
+                                       start_new_session=True,
+                                       env={**os.environ, PARENT_ENV: str(os.getpid())})
             with _LOCK:
                 _RUNNING.add(process)
                 if _STOP.is_set():
@@ -182,7 +191,7 @@ def _run_dask(points: list[Point], address: str, on_record) -> bool:
 
     try:
         client = Client(address, timeout="20s")
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
         raise LatcosimError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     futures = {client.submit(run_point, point, pure=False): point for point in points}
     try:
@@ -225,6 +234,7 @@ class Outcome:
     records: dict = field(default_factory=dict)
     interrupted: bool = False
     summary: Path | None = None
+    busy: list = field(default_factory=list)
 
     def count(self, status: str) -> int:
         """Finished points with ``status``."""
@@ -235,13 +245,15 @@ class Outcome:
         """130 if interrupted, 1 if a point failed or is incomplete, else 0."""
         if self.interrupted:
             return EXIT_INTERRUPTED
-        return 1 if self.count("failed") or self.count("incomplete") else 0
+        return 1 if self.count("failed") or self.count("incomplete") or self.busy else 0
 
     def report(self) -> str:
         """One line of counts."""
         return (f"sweep: {len(self.points)} points: {self.ran} ran, {self.skipped} skipped "
                 f"(done before), {self.count('failed')} failed, "
-                f"{self.count('incomplete')} incomplete")
+                f"{self.count('incomplete')} incomplete"
+                + (f", {len(self.busy)} left alone (held by another process)"
+                   if self.busy else ""))
 
 
 def versions() -> dict:
@@ -268,8 +280,38 @@ def write_definition(sweep: Sweep, points: list[Point]) -> Path:
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     file = sweep.out / "sweep.json"
-    file.write_text(json.dumps(data, indent=2, default=str) + "\n")
+    try:
+        earlier = json.loads(file.read_text()).get("sweep")
+    except (OSError, ValueError, AttributeError):
+        earlier = None
+    if file.is_file() and earlier != json.loads(json.dumps(data["sweep"], default=str)):
+        # Another sweep's definition (or a changed one): kept beside, never overwritten.
+        kept = file.with_name(f"sweep.previous-{time.strftime('%Y%m%dT%H%M%S')}.json")
+        os.replace(file, kept)
+        print(f"latcosim: {file} described another sweep: kept as {kept.name}", file=sys.stderr)
+    _write_text(file, json.dumps(data, indent=2, default=str) + "\n")
     return file
+
+
+def _write_text(file: Path, text: str) -> None:
+    """Write a file atomically (a temporary file beside it, then moved into place)."""
+    temporary = file.with_name(f".{file.name}.{os.getpid()}.partial")
+    temporary.write_text(text)
+    os.replace(temporary, file)
+
+
+def _claim_out(out: Path):
+    """Check and lock the sweep folder: refused if it is a file, not writable, another
+    sweep holds it, or it holds files that are not a sweep's."""
+    from latcosim.folder import claim
+
+    if out.is_dir() and any(out.iterdir()) and not (out / "sweep.json").is_file() \
+            and not (out / "runs").is_dir():
+        names = sorted(p.name for p in out.iterdir())
+        raise LatcosimError(f"sweep folder {out} holds files that are not a latcosim sweep "
+                            f"({', '.join(names[:3])}{', ...' if len(names) > 3 else ''}): "
+                            "choose another out (or --out)")
+    return claim(out, overwrite=True, what="sweep folder")
 
 
 def _verdict(stable, output: str):
@@ -335,11 +377,31 @@ def run_sweep(file: Path, out: Path | None = None, workers: int | None = None,
         raise LatcosimError(f"--workers must be at least 1, got {workers}")
     if workers is not None and scheduler:
         raise LatcosimError("give --workers (this machine) or --scheduler (Dask), not both")
+    if scheduler:
+        from distributed.comm.addressing import parse_address
+        from distributed.comm.registry import get_backend
+
+        try:
+            get_backend(parse_address(scheduler)[0])
+        except (ValueError, TypeError) as exc:
+            raise LatcosimError(f"--scheduler {scheduler!r} is not a Dask address ({exc}): "
+                                "give e.g. tcp://10.0.0.1:8786") from None
     sweep = load_sweep(file, out)
     points = expand(sweep)
     outcome = Outcome(points)
     if dry_run:
         return outcome
+    held = _claim_out(sweep.out)
+    try:
+        return _run_claimed(sweep, points, outcome, workers, scheduler, quiet)
+    finally:
+        held.written = True  # a sweep folder stays, even if nothing ran
+        held.release()
+
+
+def _run_claimed(sweep: Sweep, points: list[Point], outcome: Outcome, workers: int | None,
+                 scheduler: str | None, quiet: bool) -> Outcome:
+    """:func:`run_sweep` once its folder is claimed."""
     write_definition(sweep, points)
     todo = []
     for point in points:
@@ -354,6 +416,10 @@ def run_sweep(file: Path, out: Path | None = None, workers: int | None = None,
     def on_record(record: dict) -> None:
         if record.get("status") == "interrupted":
             return
+        if record.get("status") == "busy":
+            outcome.busy.append(record["hash"])
+            print(f"latcosim: sweep point {record['hash']}: {record['error']}", file=sys.stderr)
+            return
         outcome.records[record["hash"]] = record
         outcome.ran += 1
         bar.set_postfix(failed=outcome.count("failed"), refresh=False)
@@ -367,5 +433,5 @@ def run_sweep(file: Path, out: Path | None = None, workers: int | None = None,
     finally:
         bar.close()
         outcome.summary = sweep.out / "sweep_summary.csv"
-        summary_table(points, outcome.records).to_csv(outcome.summary, index=False)
+        _write_text(outcome.summary, summary_table(points, outcome.records).to_csv(index=False))
     return outcome

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from latcosim.exceptions import LatcosimError
 from latcosim.plots import plot_results
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -80,7 +81,7 @@ def test_plot_results_custom_out_dir_and_missing_meta(tmp_path: Path) -> None:
 def test_plot_results_missing_summary_raises(tmp_path: Path) -> None:
     results = _write_results(tmp_path / "run", 0.7, "lfp")
     (results / "summary.csv").unlink()
-    with pytest.raises(FileNotFoundError, match="summary.csv"):
+    with pytest.raises(LatcosimError, match="summary.csv is missing"):
         plot_results(results)
 
 
