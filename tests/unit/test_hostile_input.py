@@ -58,7 +58,7 @@ def load(*overrides: str):
     ("platoon.speed=1000.0", "platoon.speed must be in (0, 100] m/s"),
     ("platoon.vehicles=100000", "platoon.vehicles must be in [1, 1000]"),
     ("road.smoothing_length=nan", "road.smoothing_length must be a finite number"),
-    ("road.smoothing_length=1e-300", "road.smoothing_length must be in [0.01, 100] m"),
+    ("road.smoothing_length=1e-300", "road.smoothing_length must be in [0.01, 200] m"),
     ("road.lane_changes=[{edge='e', pos=1.0, length=nan, to_lane=1}]",
      "road.lane_changes[0].length must be a finite number"),
     ("road=5", "road must be a table"),
