@@ -369,6 +369,10 @@ def _analyze(args) -> int:
         from latcosim.theory_plots import bode
 
         bode(config.vehicle, config.platoon.speed, config.controller, args.bode)
+    bad = _non_finite(result)
+    if bad:
+        raise LatcosimError(f"the analysis of this config is not finite ({bad}): check the "
+                            "vehicle parameters and gains")
     if args.json:
         print(json.dumps(result, indent=2, allow_nan=False))
     else:
@@ -376,6 +380,25 @@ def _analyze(args) -> int:
         if args.bode is not None:
             print(f"bode: {args.bode}")
     return 0
+
+
+def _non_finite(value, where: str = "") -> str:
+    """The first key path in ``value`` holding nan or inf ('' if none)."""
+    import math
+
+    if isinstance(value, dict):
+        for key, item in value.items():
+            found = _non_finite(item, f"{where}.{key}" if where else str(key))
+            if found:
+                return found
+    elif isinstance(value, list | tuple):
+        for k, item in enumerate(value):
+            found = _non_finite(item, f"{where}[{k}]")
+            if found:
+                return found
+    elif isinstance(value, float) and not math.isfinite(value):
+        return f"{where} = {value}"
+    return ""
 
 
 def _design(args) -> int:
@@ -498,8 +521,12 @@ def main(argv: list[str] | None = None) -> int:
 
     from latcosim import interrupts
 
-    args = _parser().parse_args(argv)
-    interrupts.install(raising=False)
+    interrupts.install(raising=False)  # the parser already imports the controllers (numpy)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit:
+        interrupts.restore()
+        raise
     with warnings.catch_warnings():
         # numpy's floating-point warnings are not the user's business; results that are
         # not finite are reported as such.

@@ -229,8 +229,9 @@ class Group:
                 reason = f"it has turned around: heading error {e_heading[k]:.2f} rad"
             else:
                 k = int(np.argmax(lateral))
-                reason = (f"yaw rate {r[k]:.2f} rad/s at {vx[k]:.1f} m/s, beyond what tyres "
-                          "can give")
+                reason = (f"yaw rate {r[k]:.2f} rad/s at {vx[k]:.1f} m/s: a lateral "
+                          f"acceleration of {lateral[k]:.0f} m/s^2, over 3 g, beyond what "
+                          "tyres can give")
             self._diverged(k, t, reason)
         if np.ndim(ramp) and len(ramp) and np.abs(ramp).max() > STEER_RATE_LIMIT:
             self.chatter += 1
@@ -245,9 +246,10 @@ class Group:
         vid = self.platoon.ids[k]
         self.platoon.events.append({"t": t, "l": float(self.platoon.l[k]), "vehicle": vid,
                                     "kind": "diverged", "detail": reason})
-        raise Diverged(f"vehicle {vid} diverged at t = {t:.2f} s ({reason}): the closed loop is "
-                       "unstable, so the run stops before SUMO gets the pose; check the "
-                       "controller gains (controller.k_p, k_d, k_lp, k_ld) and simulation.step")
+        raise Diverged(f"vehicle {vid} diverged at t = {t:.2f} s ({reason}); the run stops "
+                       "before SUMO gets the pose: check the speed against the path's "
+                       "curvature, the controller gains (controller.k_p, k_d, k_lp, k_ld) and "
+                       "simulation.step")
 
     def after_step(self, sim: Simulation, t: float, steps: int) -> None:
         """Checks after SUMO's step: surroundings every step; clearance (with traffic or

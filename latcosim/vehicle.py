@@ -62,9 +62,9 @@ class BicycleParameters:
         Name of the published parameter set the values came from
         (:mod:`latcosim.vehicle_presets`); explicit keys override it.
 
-    Ranges: mass (0, 100000] kg, yaw_inertia (0, 1e6] kg m^2, cornering stiffnesses
-    (0, 1e7] N/rad, axle distances (0, 10] m, front_overhang [0, 5] m, length (0, 30] m,
-    width (0, 5] m, max_steer (0, 1.2) rad.
+    Ranges: mass [1, 100000] kg, yaw_inertia [1, 1e6] kg m^2, cornering stiffnesses
+    [100, 1e7] N/rad, axle distances [0.05, 10] m, front_overhang [0, 5] m, length
+    [0.5, 30] m, width [0.3, 5] m, max_steer [0.01, 1.2) rad.
     """
 
     mass: float = 1896.0
@@ -104,11 +104,12 @@ class BicycleParameters:
                              f"(69 degrees), got {self.max_steer}")
         if self.front_overhang < 0.0:
             raise ValueError("vehicle.front_overhang must not be negative")
-        for name, high in (("mass", 1e5), ("yaw_inertia", 1e6), ("cornering_front", 1e7),
-                           ("cornering_rear", 1e7), ("cg_to_front_axle", 10.0),
-                           ("cg_to_rear_axle", 10.0), ("length", 30.0), ("width", 5.0),
-                           ("max_steer", 1.2)):
-            check_range(f"vehicle.{name}", getattr(self, name), 0.0, high, low_open=True)
+        for name, low, high in (("mass", 1.0, 1e5), ("yaw_inertia", 1.0, 1e6),
+                                ("cornering_front", 100.0, 1e7), ("cornering_rear", 100.0, 1e7),
+                                ("cg_to_front_axle", 0.05, 10.0),
+                                ("cg_to_rear_axle", 0.05, 10.0), ("length", 0.5, 30.0),
+                                ("width", 0.3, 5.0), ("max_steer", 0.01, 1.2)):
+            check_range(f"vehicle.{name}", getattr(self, name), low, high)
         check_range("vehicle.front_overhang", self.front_overhang, 0.0, 5.0, "m")
         if self.cg_to_front_axle + self.front_overhang > self.length:
             raise ValueError("vehicle.length must cover cg_to_front_axle + front_overhang")

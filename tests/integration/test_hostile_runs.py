@@ -57,7 +57,7 @@ def test_diverging_gains_end_the_run_before_sumo_gets_the_pose(tmp_path):
                       "--set", "controller.k_p=[-2.0, -3.0]")
     assert result.returncode == 2, result.stderr
     lines = one_line(result.stderr)
-    assert len(lines) == 1 and "diverged" in lines[0] and "controller gains" in lines[0]
+    assert len(lines) == 1 and "diverged" in lines[0] and "controller gains" in lines[0], lines
     meta = parses(out)
     assert meta["complete"] is False and "turned around" in meta["message"]
     trajectory = pd.read_csv(out / "trajectory.csv")
