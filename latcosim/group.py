@@ -22,8 +22,8 @@ from latcosim.platoon import Plan, Platoon
 from latcosim.recorder import Recorder
 from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
 from latcosim.speed_cap import SpeedCap
-from latcosim.sumo import Simulation, VehicleLost
 from latcosim.stall import Stalled, StallWatch
+from latcosim.sumo import Simulation, VehicleLost
 from latcosim.surroundings import NEARBY_RADIUS, Surroundings
 from latcosim.tracking import error_rates
 

@@ -53,7 +53,7 @@ def load(*overrides: str):
     ("controller.k_lp=[-0.1, -0.2]", "controller.k_lp needs 1 value"),
     ("controller.k_ff=nan", "controller.k_ff must be a finite number"),
     ("vehicle.mass=nan", "vehicle.mass must be a finite number"),
-    ("vehicle.mass=1e9", "vehicle.mass must be in (0, 100000]"),
+    ("vehicle.mass=1e9", "vehicle.mass must be in [1, 100000]"),
     ("platoon.speed=inf", "platoon.speed must be a finite number"),
     ("platoon.speed=1000.0", "platoon.speed must be in (0, 100] m/s"),
     ("platoon.vehicles=100000", "platoon.vehicles must be in [1, 1000]"),
