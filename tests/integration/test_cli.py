@@ -116,6 +116,9 @@ def test_ctrl_c_keeps_what_was_recorded(tmp_path):
         [sys.executable, "-m", "latcosim.cli", "run", str(EXPERIMENTS / "paper_lfp_12.toml"),
          "--out", str(out), "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120  # SUMO's log appears when SUMO starts (a busy machine
+    while not (out / "sumo.log").exists() and time.monotonic() < deadline:  # may take long)
+        time.sleep(0.2)
     time.sleep(6.0)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)
