@@ -361,6 +361,10 @@ def _analyze(args) -> int:
                                   config.controller,
                                   config.platoon.initial_spacing(config.vehicle.length),
                                   config.platoon.vehicles)
+        if args.json and _non_finite(result):
+            raise LatcosimError(f"the analysis of this config is not finite "
+                                f"({_non_finite(result)}): check the vehicle parameters and "
+                                "gains")
         print(json.dumps(result, indent=2, allow_nan=False) if args.json
               else report_baseline(result))
         return 0
