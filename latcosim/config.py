@@ -545,16 +545,26 @@ ships."""
 
 
 def sumo_home() -> Path:
-    """SUMO's installation folder: ``SUMO_HOME``, else the eclipse-sumo wheel's."""
+    """SUMO's installation folder: the one holding SUMO's ``tools``.
+
+    Candidates in order: ``SUMO_HOME``, then the eclipse-sumo wheel's folder. ``import
+    libsumo`` sets ``SUMO_HOME`` to the ``sumo_data`` package, which holds SUMO's ``data``
+    only, so a candidate without ``tools`` gives way to the next one.
+    """
     import os
 
+    candidates = []
     if os.environ.get("SUMO_HOME"):
-        return Path(os.environ["SUMO_HOME"])
+        candidates.append(Path(os.environ["SUMO_HOME"]))
     try:
         import sumo
+
+        candidates.append(Path(getattr(sumo, "SUMO_HOME", Path(sumo.__file__).parent)))
     except ImportError:
-        raise ConfigError("a 'sumo:' path needs SUMO_HOME or the eclipse-sumo package") from None
-    return Path(getattr(sumo, "SUMO_HOME", Path(sumo.__file__).parent))
+        pass
+    if not candidates:
+        raise ConfigError("a 'sumo:' path needs SUMO_HOME or the eclipse-sumo package")
+    return next((c for c in candidates if (c / "tools").is_dir()), candidates[0])
 
 
 def resolve_path(value: str, base: Path) -> str:
