@@ -21,7 +21,7 @@ BS3D_ROUTE = ("7782975#0 7782975#1 7782975#2 7782975#3 7782975#4 108892340#0 108
 """1.1 km without a traffic light; at 0.62 km a right turn drawn with R 2.8 m."""
 RILSA = sumo_home() / "tools" / "sumolib" / "scenario" / "scenarios" / "RiLSA1" / "rilsa1.net.xml"
 RILSA_ROUTE = "wmp wm ms"
-"""West approach, right turn south (the approach's lane 1 is the one with that turn)."""
+"""West approach, right turn south (from the approach's lane 1, the one with that turn)."""
 
 
 def quick(out, net, route, speed, *extra):
@@ -78,6 +78,5 @@ def test_bs3d_city_corner_is_rounded_and_taken_slowly(tmp_path):
 
 
 def test_rilsa_turn_on_the_turning_lane(tmp_path):
-    stdout, meta, trajectory, path = quick(tmp_path / "rilsa", RILSA, RILSA_ROUTE, 10,
-                                           "--set", "road.lane=1")
+    stdout, meta, trajectory, path = quick(tmp_path / "rilsa", RILSA, RILSA_ROUTE, 10)
     check_drivable(stdout, meta, trajectory, path)
