@@ -53,7 +53,7 @@ def test_platoon_stops_at_red_without_drift_and_recovers(urban):
     assert np.isfinite(log[["x", "y", "heading", "steer", "e_lat", "e_heading"]].to_numpy()).all()
     for _, rows in log.groupby("vehicle"):
         standing = rows["speed"].to_numpy() < 1e-6
-        assert standing.sum() > 500  # more than 5 s at red (the curvature speed cap sets when)
+        assert standing.sum() > 1000  # more than 10 s at red
         # While standing, the pose does not move (no drift of the dynamics at vx = 0).
         x, y, heading = (rows[c].to_numpy() for c in ("x", "y", "heading"))
         moving = np.diff(np.flatnonzero(standing)) == 1
