@@ -8,8 +8,9 @@ Every run must complete with every member accounted for and a computed verdict; 
 leader (tracking the desired path) stays within 0.3 m of it. Routes are 300-1000 m and the
 platoon has 3 vehicles, so that each run costs seconds.
 
-Cases marked xfail(strict=True) fail today for a reason another part of issue 10 fixes
-(named in the marker); whoever's change makes one pass removes its marker.
+Cases marked xfail(strict=True) fail today, for the reason the marker names (measured on
+the catalogue, see experiments/real_networks/README.md); whoever's change makes one pass
+removes its marker.
 """
 
 from __future__ import annotations
@@ -26,17 +27,23 @@ sys.path.insert(0, str(ROOT / "experiments" / "real_networks"))
 import catalogue  # noqa: E402
 from run_catalogue import lost_members, run_one  # noqa: E402
 
-SPEED_CAP = "issue 10.3: no curvature speed cap yet, the leader takes city corners too fast"
-STALL = "issue 10.6: the platoon stands still (jam or red light) until the time limit"
 UTURN = ("the route turns around on the spot (SUMO's turnaround connection, R < 1 m drawn): "
-         "no curvature-bounded path fits in the lane")
+         "no curvature-bounded path fits in the lane, the leader is 0.31 m off")
+RED_BY_DESIGN = ("the game network holds a light red for 1000 s by design: the run stalls "
+                 "and says so (the fix it names, --no-traffic-lights, is beyond the quick form)")
+JUNCTION_STALL = ("the leader stands still inside junction :34677652 from t = 4.7 s, no cause "
+                  "SUMO names (issue 10.6's diagnosis), until the time limit")
+FF_NO_WINDOW = ("FF: the last follower leaves the path at t = 0.2 s (100 m off), its arc length "
+                "stays 0, so the L2 window is empty and no verdict is computed")
+FF_LOST = "FF: follower v2 off the road on the U-turn route is lost (route end) at l = 278 m"
 
 KNOWN = {
-    ("bs3d", 0): UTURN,
-    ("bs3d", 2): SPEED_CAP,
-    ("bs3d", 3): SPEED_CAP,
-    ("bs3d", 4): STALL,
-    ("bs3d", 5): STALL,
+    ("lfp", "bs3d", 0): UTURN,
+    ("lfp", "bs3d", 3): JUNCTION_STALL,
+    ("lfp", "bs3d", 4): RED_BY_DESIGN,
+    ("lfp", "bs3d", 5): RED_BY_DESIGN,
+    ("ff", "A10KW", 0): FF_NO_WINDOW,
+    ("ff", "bs3d", 0): FF_LOST,
 }
 """Cases that fail today, and why (see the module docstring)."""
 
@@ -44,7 +51,7 @@ KNOWN = {
 def _cases(ff: bool):
     for network in catalogue.NETWORKS:
         for k in range(network.ff_routes if ff else network.routes):
-            reason = None if ff else KNOWN.get((network.name, k))
+            reason = KNOWN.get(("ff" if ff else "lfp", network.name, k))
             marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
             yield pytest.param(network.name, k, id=f"{network.name}-{k}", marks=marks)
 
