@@ -103,3 +103,45 @@ def test_with_traffic_lights_off_the_platoon_drives_through(held_red, tmp_path):
     assert meta["config"]["simulation"]["traffic_lights"] == "off"
     assert "stalled" not in meta["events"]
     assert [f["fate"] for f in meta["members"].values()] == ["finished"] * 3
+
+
+def _game(name: str) -> str:
+    import os
+
+    import sumo
+    return os.path.join(os.path.dirname(sumo.__file__), "tools", "game", name)
+
+
+A10KW = ["--net", _game("A10KW/osm.net.xml"), "--route-file",
+         _game("A10KW/osm.passenger.rou.xml"), "--route-id", "veh51", "--strategy", "lfp",
+         "--vehicles", "3", "--speed", "10", "--quiet", "--set", "simulation.stall_time=20",
+         "--set", "simulation.stall_limit=60"]
+
+
+def test_a10kw_light_held_red_for_10000_s_stalls_and_ends_early(tmp_path, capsys):
+    """The shipped A10KW motorway junction holds each approach red for 10000 s: the quick
+    form of a duarouter route through it stops there, and the run says so and ends 60 s
+    later instead of running silently to the time limit."""
+    import json
+    out = tmp_path / "a10"
+    assert main(["run", *A10KW, "--out", str(out)]) == 2
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["complete"] is False
+    light = "GS_cluster_1643085231_21432440_32500280_32500282"
+    assert f"red at traffic light '{light}'" in meta["message"]
+    assert "lasts 10000 s" in meta["message"]
+    assert meta["events"]["stalled"] == 1
+    assert {f["fate"] for f in meta["members"].values()} == {"running"}
+    assert meta["members"]["v1"]["t"] < 200.0      # not the time limit
+    assert light in capsys.readouterr().err
+
+
+def test_a10kw_with_traffic_lights_off_drives_the_route(tmp_path):
+    import json
+    out = tmp_path / "a10_off"
+    assert main(["run", *A10KW, "--out", str(out), "--no-traffic-lights"]) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["complete"] is True
+    assert [f["fate"] for f in meta["members"].values()] == ["finished"] * 3
+    assert meta["string_stable"] is not None
+    assert "stalled" not in meta["events"]
