@@ -145,3 +145,21 @@ def test_a10kw_with_traffic_lights_off_drives_the_route(tmp_path):
     assert [f["fate"] for f in meta["members"].values()] == ["finished"] * 3
     assert meta["string_stable"] is not None
     assert "stalled" not in meta["events"]
+
+
+def test_bs3d_city_light_held_red_for_1000_s_stalls_naming_it(tmp_path):
+    """Braunschweig (bs3d, shipped with SUMO): the route SUMO's router finds from
+    206498903 to -159243113 meets a light whose program holds red for 1000 s."""
+    import json
+    out = tmp_path / "bs3d"
+    status = main(["run", "--net", _game("bs3d/bs.net.xml"), "--from", "206498903",
+                   "--to=-159243113", "--strategy", "lfp", "--vehicles", "3", "--speed", "10",
+                   "--quiet", "--out", str(out), "--set", "simulation.stall_time=20",
+                   "--set", "simulation.stall_limit=60"])
+    assert status == 2
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["complete"] is False
+    assert ("red at traffic light 'cluster_104171179_28142770_28298581_28298587'"
+            in meta["message"])
+    assert "lasts 1000 s" in meta["message"]
+    assert meta["events"]["stalled"] == 1
