@@ -7,7 +7,7 @@ import platform
 import numpy as np
 import pandas as pd
 
-from latcosim import __version__, fates
+from latcosim import __version__, contract, fates
 from latcosim.config import Config, to_dict
 from latcosim.events import VehicleEvents, events_table
 from latcosim.events import counts as event_counts
@@ -26,6 +26,7 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
     for g in groups:
         g.recorder.flush()
         names += [n for n in TRAJECTORY_COLUMNS + g.recorder.names if n not in names]
+    names = contract.order("trajectory.csv", names)
     parts = [_group_tables(config, g, complete, names) for g in groups]
     several = len(groups) > 1
     paths = [g.path.to_frame().assign(group=k + 1) if several else g.path.to_frame()
@@ -183,6 +184,9 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
         if "tyre_usage" in inputs:
             saturation[vid] = round(stream.saturated * config.simulation.step, 3)
     events = events_table(logged, pd.DataFrame(), lane_width, config.vehicle.width)
+    numbers = recorder.labels.get("platoon", np.ones(len(recorder.ids), int))
+    events["platoon"] = events["vehicle"].map(dict(zip(recorder.ids, numbers.tolist()))
+                                              ).astype("Int64")
     start, end = group.plan.window
     empty = {"trajectory": trajectory, "events": events, "errors": pd.DataFrame(),
              "summary": pd.DataFrame(), "window": {"start": start, "end": start},
@@ -215,7 +219,8 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     summary = with_ratios(pd.DataFrame([
         {"vehicle": vid, "index": labels[vid]["index"], **n.row(),
          "platoon": labels[vid]["platoon"]} for vid, n in norms.items()]))
-    summary["min_lateral_clearance"] = summary["vehicle"].map(group.platoon.clearance)
+    summary.insert(summary.columns.get_loc("platoon"), "min_lateral_clearance",
+                   summary["vehicle"].map(group.platoon.clearance))
     platoons = _verdicts(group, summary)
     window = {"start": start, "end": end,
               "full_lap": bool(group.plan.closed and complete)}

@@ -1,28 +1,16 @@
 """The results of a run as labelled tables that export themselves.
 
-Files written by :meth:`Results.export` (a contract: names and units stay):
+Files written by :meth:`Results.export` (a contract: the exact columns, types and row order
+of every file are in :mod:`latcosim.contract`): ``errors.csv`` (the errors on the common
+arc-length grid, the L2 window), ``trajectory.csv`` (every step), ``path.csv`` (the desired
+path), ``summary.csv`` (norms, ratios, clearance), ``events.csv`` (:mod:`latcosim.events`),
+``meta.json`` (resolved config, versions, window, verdict, ``complete``; with several
+platoons, ``platoons`` lists each one's verdict) and ``config.toml``, the resolved config,
+runnable again with ``latcosim run``.
 
-- ``errors.csv``: ``vehicle, index, l [m], e_lat [m], e_heading [rad], steer [rad],
-  speed [m/s], t [s]`` on the common arc-length grid (the L2 window);
-- ``trajectory.csv``: ``t, vehicle, index, x, y [m, C.G.], heading [rad], speed, steer, l,
-  e_lat, e_heading`` every step, plus ``vy, r, off_road`` and the control law's columns
-  (FF followers: ``e_lat_ref, e_heading_ref, curvature_ref`` against the recorded path;
-  LFP: ``u_l, v2v_valid``; ``speed_cap`` [m/s] when the curvature speed cap is on);
-- ``path.csv``: ``l, x, y, heading, curvature`` of the desired path and ``lane_offset``, its
-  offset from the drawn lane centre [m, left positive] (one lap on a circuit;
-  with several groups of platoons on their own paths, a ``group`` column);
-- ``summary.csv``: ``vehicle, index, l2_e_lat, l2_e, max_abs_e_lat, ratio_e_lat, ratio_e``;
-- ``events.csv``: ``t, l, vehicle, kind, detail`` (cut-ins, collisions, fallbacks, lane
-  departures, members that left: :mod:`latcosim.events`), counts per kind in ``meta.json``;
-- ``meta.json``: resolved config, versions, window, verdict, ``complete`` (with several
-  platoons, ``platoons`` lists each one's verdict); and
-  ``config.toml``, the resolved config, runnable again with ``latcosim run``.
-
-Every long table ends with a ``platoon`` column: the platoons of a run are numbered from 1,
-and ``index`` is a vehicle's place in its platoon (1 = its leader). Rows run vehicle after vehicle, each in time (or arc-length)
-order. The long tables are written by :func:`write_csv` (pyarrow) one vehicle at a time,
-so an export needs memory for one vehicle's rows (booleans as ``true``/``false``, missing
-values empty).
+The long tables are written by :func:`write_csv` (pyarrow) one vehicle at a time, so an
+export needs memory for one vehicle's rows (booleans as ``true``/``false``, missing values
+empty).
 """
 
 from __future__ import annotations

@@ -58,3 +58,31 @@ def paper_runs():
     """The 12-vehicle LFP and FF experiments, run once per session."""
     return {name: cosim.run(paper_config(name), progress=False)
             for name in ("paper_lfp_12", "paper_ff_12")}
+
+
+def assert_roster(result, vehicles: list[str], left: tuple[str, ...] = (),
+                  complete: bool = True) -> None:
+    """The complete vehicle list and ``meta`` of a run, checked before any norm: every
+    platoon vehicle ``vehicles`` (in platoon order) is in the trajectory; the summary and the
+    errors hold exactly those that did not leave, in that order; ``meta`` names the ones that
+    left, each with one ``member_left`` event and none else; the run completed (or not)."""
+    assert result.complete is complete, result.meta.get("message")
+    trajectory = list(dict.fromkeys(result.trajectory["vehicle"]))
+    assert trajectory == vehicles, ("trajectory", trajectory)
+    stayed = [v for v in vehicles if v not in left]
+    assert list(result.summary["vehicle"]) == stayed, ("summary", list(result.summary["vehicle"]))
+    assert list(dict.fromkeys(result.errors["vehicle"])) == stayed
+    assert result.meta["left"] == list(left), result.meta["left"]
+    gone = result.events[result.events["kind"] == "member_left"]
+    assert sorted(gone["vehicle"]) == sorted(left), gone
+    assert result.meta["events"].get("member_left", 0) == len(left)
+    assert result.meta["events"] == {
+        str(k): int(v) for k, v in result.events["kind"].value_counts().sort_index().items()}
+    assert not result.errors["e_lat"].isna().any(), "a member's errors end before the window"
+
+
+def ids(n: int, platoons: int = 1) -> list[str]:
+    """Vehicle ids of ``platoons`` platoons of ``n``: ``v1..vn`` or ``p1.v1..pK.vn``."""
+    if platoons == 1:
+        return [f"v{i}" for i in range(1, n + 1)]
+    return [f"p{k}.v{i}" for k in range(1, platoons + 1) for i in range(1, n + 1)]

@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from latcosim import config as configuration
+from latcosim import contract
 from tests.integration.conftest import EXPERIMENTS, TEST_TRACK
 
 NET = TEST_TRACK / "test_track.net.xml"
@@ -41,24 +42,38 @@ def test_quick_run_without_a_config(quick_run):
     assert result.returncode == 0, result.stderr
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is True
-    assert meta["config"]["platoon"]["spacing"] == 25.0
-    assert meta["window"]["end"] == pytest.approx(meta["path"]["length"])
+    assert meta["left"] == [] and meta["events"] == {}
     summary = pd.read_csv(out / "summary.csv")
     assert list(summary["vehicle"]) == ["v1", "v2"]
+    trajectory = pd.read_csv(out / "trajectory.csv")
+    assert list(dict.fromkeys(trajectory["vehicle"])) == ["v1", "v2"]
+    assert contract.problems(out, contract.conditions({"lfp"})) == []
+    assert meta["config"]["platoon"]["spacing"] == 25.0
+    assert meta["window"]["end"] == pytest.approx(meta["path"]["length"])
 
 
-def test_resolved_config_reruns_the_same_experiment(quick_run):
+def test_resolved_config_reruns_the_same_experiment(quick_run, tmp_path):
+    """``latcosim run RESULTS/config.toml`` repeats the run: the same config and, the run
+    being deterministic, the same tables to the last digit."""
     _, out = quick_run
     again = configuration.load_file(out / "config.toml")
     assert configuration.to_dict(again) == json.loads((out / "meta.json").read_text())["config"]
+    rerun = tmp_path / "rerun"
+    result = latcosim("run", out / "config.toml", "--out", rerun, "--quiet")
+    assert result.returncode == 0, result.stderr
+    for name in ("summary.csv", "errors.csv", "trajectory.csv", "events.csv", "path.csv"):
+        assert (rerun / name).read_bytes() == (out / name).read_bytes(), name
+    assert json.loads((rerun / "meta.json").read_text())["config"] == configuration.to_dict(again)
 
 
 def test_plot_writes_the_figures(quick_run, tmp_path):
     _, out = quick_run
     result = latcosim("plot", out, "--out", tmp_path)
     assert result.returncode == 0, result.stderr
+    # What the figures draw is tested on synthetic tables (tests/unit/test_plots.py); here:
+    # the command draws every figure of a real run.
     for name in ("paths.png", "lateral_error.png", "heading_error.png", "l2_norms.png"):
-        assert (tmp_path / name).stat().st_size > 10_000
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def _bad_inputs(tmp):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from latcosim import cosim
-from tests.integration.conftest import EXPERIMENTS, paper_config
+from tests.integration.conftest import EXPERIMENTS, assert_roster, ids, paper_config
 
 CUT_IN = "cut_ins=[{time=75.0, behind=2}]"
 
@@ -26,7 +26,7 @@ def cut_in_runs():
 
 def test_background_traffic_runs_alongside_the_platoon(cut_in_runs):
     result = cut_in_runs["lfp"]
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(4))
     assert result.meta["config"]["simulation"]["lateral_resolution"] > 0.0  # sublane model on
     clearance = result.summary["min_lateral_clearance"].dropna()
     # Vehicles of the scenario's demand passed beside the platoon: a lane width minus half
@@ -38,7 +38,7 @@ def test_background_traffic_runs_alongside_the_platoon(cut_in_runs):
 @pytest.mark.parametrize("strategy", ["lfp", "ff"])
 def test_cut_in_is_recorded_and_the_run_goes_on(cut_in_runs, strategy):
     result = cut_in_runs[strategy]
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(4))
     events = result.events
     cut = events[(events["kind"] == "cut_in") & events["detail"].str.contains("into the gap")]
     assert len(cut) == 1 and cut["vehicle"].iloc[0] == "v3"
@@ -56,7 +56,7 @@ def test_cut_in_is_recorded_and_the_run_goes_on(cut_in_runs, strategy):
 def test_cut_in_at_an_arc_length():
     result = cosim.run(paper_config("highway_lfp", "platoon.vehicles=3",
                                     "cut_ins=[{at=1000.0, behind=1}]"), progress=False)
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(3))
     cut = result.events[result.events["kind"] == "cut_in"]
     assert len(cut) == 1 and cut["l"].iloc[0] == pytest.approx(1000.0, abs=1.0)
     assert cut["vehicle"].iloc[0] == "v2"
@@ -65,7 +65,7 @@ def test_cut_in_at_an_arc_length():
 def test_a_removed_member_is_recorded_and_the_chain_closes():
     result = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4",
                                     "removals=[{time=30.0, member=2}]"), progress=False)
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(4), left=("v2",))
     events = result.events
     left = events[events["kind"] == "member_left"]
     assert list(left["vehicle"]) == ["v2"] and left["t"].iloc[0] == pytest.approx(30.0, abs=0.02)
@@ -82,13 +82,39 @@ def test_a_removed_member_is_recorded_and_the_chain_closes():
 
 def test_lfp_stays_string_stable_with_100_ms_delay_and_20_percent_loss():
     """Messages are indexed by arc length and the follower is 20 m (2 s) behind: a 0.1 s
-    delay and 20 % loss leave it plenty of data for its own arc length."""
+    delay and 20 % loss leave it plenty of data for its own arc length. The channel is
+    honoured: the learned inputs differ from the ideal run's (lost and late messages), by
+    little."""
     ideal = cosim.run(paper_config("paper_lfp"), progress=False)
     lossy = cosim.run(paper_config("paper_lfp", "v2v.delay=0.1", "v2v.loss=0.2"),
                       progress=False)
+    for run in (ideal, lossy):
+        assert_roster(run, ids(run.meta["config"]["platoon"]["vehicles"]))
     assert lossy.meta["string_stable"]["e_lat"] is True
     assert np.all(np.diff(lossy.summary["l2_e_lat"].to_numpy()) < 0.0)
     np.testing.assert_allclose(lossy.summary["l2_e_lat"], ideal.summary["l2_e_lat"], rtol=0.01)
+    a, b = (run.trajectory for run in (ideal, lossy))
+    followers = a["index"] > 1
+    assert np.max(np.abs(a["u_l"][followers].to_numpy() - b["u_l"][followers].to_numpy())) > 1e-6
+
+
+def test_v2v_delay_beyond_the_time_gap_falls_back_to_feedforward():
+    """A 3 s delay against a 2 s gap: no follower ever has a message for its own arc length,
+    so every follower logs v2v_valid = false throughout, one v2v_fallback interval over its
+    whole run, and steers with u_l = k_ff kappa (the leader is untouched)."""
+    result = cosim.run(paper_config("paper_lfp", "platoon.vehicles=3", "v2v.delay=3.0"),
+                       progress=False)
+    assert_roster(result, ids(3))
+    log = result.trajectory
+    followers = log[log["index"] > 1]
+    assert not followers["v2v_valid"].any()
+    assert log[log["index"] == 1]["v2v_valid"].all()
+    fallback = result.events[result.events["kind"] == "v2v_fallback"]
+    assert sorted(fallback["vehicle"]) == ["v2", "v3"]
+    steps = followers.groupby("vehicle")["t"].count()
+    step = result.meta["config"]["simulation"]["step"]
+    assert result.meta["fallback_time_s"]["v2v_fallback"] == pytest.approx(
+        {v: n * step for v, n in steps.items()}, abs=1e-6)
 
 
 @pytest.mark.parametrize(("override", "needle"), [
@@ -117,8 +143,11 @@ def test_background_flows_and_random_trips_added_by_latcosim():
         f"traffic=[{{route={main!r}, vehicles_per_hour=1500.0, lane='random'}}, "
         "{vehicles_per_hour=300.0}]".replace("'", '"'))
     result = cosim.run(config, progress=False)
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(3))
+    # Vehicles of the flows stood where the platoon was inserted: cleared and logged, each
+    # a background vehicle (no platoon number).
+    cleared = result.events[result.events["kind"] == "cleared"]
+    assert len(cleared) >= 1 and result.meta["events"]["cleared"] == len(cleared)
+    assert not cleared["vehicle"].isin(ids(3)).any()
     assert result.meta["string_stable"]["e_lat"] is True
     assert result.summary["min_lateral_clearance"].notna().any()
-    background = result.meta["config"]["traffic"]
-    assert len(background) == 2 and background[0]["vehicles_per_hour"] == 1500.0

@@ -8,12 +8,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import cosim
-from tests.integration.conftest import paper_config
+from latcosim import contract, cosim
+from tests.integration.conftest import assert_roster, ids, paper_config
+
+FF_LOSES_MEMBERS = pytest.mark.xfail(
+    strict=True, reason="the paper's FF run loses v5 and v10 to SUMO (their poses cut the "
+    "hairpin; engineer 'fates' fixes this in issue 10.6): remove this marker when it lands")
 
 
 def test_lfp_lateral_error_norm_strictly_decreases(paper_runs):
     result = paper_runs["paper_lfp_12"]
+    assert_roster(result, ids(12))
+    assert result.meta["off_road"] == [] and result.meta["events"] == {}
     norms = result.summary.sort_values("index")["l2_e_lat"].to_numpy()
     assert len(norms) == 12
     assert np.all(np.diff(norms) < 0.0), norms
@@ -24,9 +30,11 @@ def test_lfp_lateral_error_norm_strictly_decreases(paper_runs):
     assert result.summary["ratio_e_lat"].iloc[1:].max() < 0.9
 
 
+@FF_LOSES_MEMBERS
 def test_ff_norms_strictly_increase(paper_runs):
     result = paper_runs["paper_ff_12"]
-    summary = result.summary.sort_values("index")
+    assert_roster(result, ids(12))
+    summary = result.summary
     for column in ("l2_e_lat", "l2_e"):
         assert np.all(np.diff(summary[column].to_numpy()) > 0.0), summary[column].to_numpy()
     assert result.meta["string_stable"] == {"e_lat": False, "e": False}
@@ -56,6 +64,8 @@ def test_every_member_finishes(paper_runs, name):
 def test_leaders_identical_across_strategies(paper_runs):
     """The leader's law is the same in FF and LFP: its errors must agree (an independent check
     that the strategies differ only in the followers)."""
+    for run in paper_runs.values():
+        assert run.summary["vehicle"].iloc[0] == "v1" and "v1" not in run.meta["left"]
     lfp = paper_runs["paper_lfp_12"].summary.set_index("index")
     ff = paper_runs["paper_ff_12"].summary.set_index("index")
     assert lfp.loc[1, "l2_e_lat"] == pytest.approx(ff.loc[1, "l2_e_lat"], rel=1e-5)
@@ -87,25 +97,21 @@ def test_ff_followers_run_off_the_road_and_are_flagged(paper_runs):
     assert result.summary.set_index("index").loc[12, "max_abs_e_lat"] > 4.0
 
 
-def test_exports_follow_the_contract(paper_runs, tmp_path):
-    result = paper_runs["paper_lfp_12"]
+@pytest.mark.parametrize(("name", "strategy"), [("paper_lfp_12", "lfp"),
+                                              ("paper_ff_12", "ff")])
+def test_exports_follow_the_contract(paper_runs, tmp_path, name, strategy):
+    """The exported folder holds exactly the columns, types, booleans and row order of
+    latcosim/contract.py (the README's table is generated from it)."""
+    result = paper_runs[name]
     out = result.export(tmp_path / "run")
-    columns = {
-        "errors.csv": ["vehicle", "index", "l", "e_lat", "e_heading", "steer", "speed", "t"],
-        "trajectory.csv": ["t", "vehicle", "index", "x", "y", "heading", "speed", "steer", "l",
-                           "e_lat", "e_heading"],
-        "path.csv": ["l", "x", "y", "heading", "curvature"],
-        "summary.csv": ["vehicle", "index", "l2_e_lat", "l2_e", "max_abs_e_lat", "ratio_e_lat",
-                        "ratio_e"],
-    }
-    for name, expected in columns.items():
-        frame = pd.read_csv(out / name)
-        assert list(frame.columns[: len(expected)]) == expected
+    present = contract.conditions({strategy}, ff_followers=strategy == "ff")
+    assert contract.problems(out, present) == []
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is True
-    assert meta["string_stable"] == {"e_lat": True, "e": True}
     assert meta["versions"]["sumo"].startswith("1.")
     assert meta["config"]["platoon"]["vehicles"] == 12
+    assert meta["string_stable"] == ({"e_lat": True, "e": True} if strategy == "lfp" else
+                                     {"e_lat": False, "e": False})
     # The errors on the grid are the trajectory's errors at the same arc length.
     errors = pd.read_csv(out / "errors.csv")
     v3 = errors[errors["vehicle"] == "v3"]
@@ -118,6 +124,8 @@ def test_halving_the_step_changes_the_norms_by_less_than_one_percent():
     coarse = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4"), progress=False)
     fine = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4", "simulation.step=0.005"),
                      progress=False)
+    for run in (coarse, fine):
+        assert_roster(run, ids(4))
     for column in ("l2_e_lat", "l2_e"):
         a, b = coarse.summary[column].to_numpy(), fine.summary[column].to_numpy()
         assert np.max(np.abs(a / b - 1.0)) < 0.01, (column, a, b)

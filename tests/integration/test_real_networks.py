@@ -8,7 +8,7 @@ import pytest
 
 from latcosim import cosim
 from latcosim.network import read_network, route_polyline
-from tests.integration.conftest import paper_config
+from tests.integration.conftest import assert_roster, ids, paper_config
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +21,7 @@ def racing():
 
 def test_lfp_on_a_real_osm_track_is_bounded_and_string_stable(racing):
     result = racing["lfp"]
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(4))
     assert result.meta["window"]["end"] == pytest.approx(result.meta["path"]["length"])
     assert 2500.0 < result.meta["path"]["length"] < 2600.0
     errors = result.errors
@@ -35,7 +35,7 @@ def test_lfp_on_a_real_osm_track_is_bounded_and_string_stable(racing):
 
 def test_ff_on_a_real_osm_track_is_not_string_stable(racing):
     result = racing["ff"]
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(4))
     summary = result.summary
     assert np.all(np.diff(summary["l2_e_lat"].to_numpy()) > 0.0)
     assert result.meta["string_stable"] == {"e_lat": False, "e": False}
@@ -48,7 +48,7 @@ def urban():
 
 
 def test_platoon_stops_at_red_without_drift_and_recovers(urban):
-    assert urban.complete, urban.meta["message"]
+    assert_roster(urban, ids(3))
     log = urban.trajectory
     assert np.isfinite(log[["x", "y", "heading", "steer", "e_lat", "e_heading"]].to_numpy()).all()
     for _, rows in log.groupby("vehicle"):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from latcosim import cosim
-from tests.integration.conftest import EXPERIMENTS, paper_config
+from tests.integration.conftest import EXPERIMENTS, assert_roster, paper_config
 
 
 @pytest.fixture(scope="module")
@@ -20,8 +20,7 @@ def adopted():
 
 
 def test_platoon_is_picked_by_type_from_the_scenario_demand(adopted):
-    assert adopted.complete, adopted.meta["message"]
-    assert list(adopted.summary["vehicle"]) == ["cav0", "cav1", "cav2"]
+    assert_roster(adopted, ["cav0", "cav1", "cav2"])
     # The route of the scenario repeats a lap: the desired path is the circuit, and the window
     # one lap of it from where the leader was taken over.
     window = adopted.meta["window"]
@@ -30,6 +29,7 @@ def test_platoon_is_picked_by_type_from_the_scenario_demand(adopted):
 
 
 def test_adopted_platoon_is_string_stable_and_tracks_closely(adopted):
+    assert_roster(adopted, ["cav0", "cav1", "cav2"])
     norms = adopted.summary["l2_e_lat"].to_numpy()
     assert np.all(np.diff(norms) < 0.0)
     assert adopted.meta["string_stable"]["e_lat"] is True

@@ -167,3 +167,49 @@ def test_seed_straight_places_the_follower_on_the_straight_behind_its_predecesso
     np.testing.assert_allclose(ref.s, 40.0 - gap, atol=1e-9)
     np.testing.assert_allclose(ref.e_heading, 0.0, atol=1e-12)
     np.testing.assert_allclose(ref.curvature, 0.0, atol=1e-12)
+
+
+def test_relink_drops_a_row_and_finds_the_relocated_row_again():
+    """Three receivers; receiver 2 (row 1) leaves. Row 1 is dropped (old row 2 becomes row 1,
+    its messages and pointer intact) and row 0 now serves a follower farther back, at an arc
+    length its pointer had long passed: the values there are found again from all its stored
+    messages (np.interp of what was sent)."""
+    buffers = MessageBuffers(3, ("u",), min_spacing=0.05)
+    sent_l, sent_u = [], []
+    for k in range(600):
+        l = np.array([0.5 * k, 0.5 * k - 20.0, 0.5 * k - 40.0])
+        u = np.array([np.sin(0.01 * l[0]), 100.0 + l[1], -l[2]])
+        buffers.send(l, {"u": u})
+        sent_l.append(l)
+        sent_u.append(u)
+        if k > 2:
+            buffers.receive(l - 20.0)  # each follower 20 m behind: the pointers advance
+    sent_l, sent_u = np.array(sent_l), np.array(sent_u)
+    buffers.relink(1, 0)
+    assert len(buffers.pointer) == 2
+    query = np.array([35.0, 240.0])  # row 0 far back (its pointer is near l = 279)
+    values, valid = buffers.receive(query)
+    assert valid.all()
+    np.testing.assert_allclose(values["u"][0], np.interp(35.0, sent_l[:, 0], sent_u[:, 0]),
+                               rtol=1e-12)
+    np.testing.assert_allclose(values["u"][1], np.interp(240.0, sent_l[:, 2], sent_u[:, 2]),
+                               rtol=1e-12)
+    # And later queries follow on from there.
+    values, valid = buffers.receive(np.array([36.0, 241.0]))
+    assert valid.all()
+    np.testing.assert_allclose(values["u"], [np.interp(36.0, sent_l[:, 0], sent_u[:, 0]),
+                                             np.interp(241.0, sent_l[:, 2], sent_u[:, 2])],
+                               rtol=1e-12)
+
+
+def test_relink_of_the_last_row_keeps_the_others_searching_where_they_were():
+    buffers = MessageBuffers(2, ("u",), min_spacing=0.05)
+    for k in range(200):
+        l = np.array([0.5 * k, 0.5 * k - 20.0])
+        buffers.send(l, {"u": 2.0 * l})
+        buffers.receive(l - 20.0)
+    pointer = buffers.pointer[0]
+    buffers.relink(1, None)
+    assert list(buffers.pointer) == [pointer]
+    values, valid = buffers.receive(np.array([80.0]))
+    assert valid.all() and values["u"][0] == pytest.approx(160.0)

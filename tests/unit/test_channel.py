@@ -177,14 +177,20 @@ def test_no_loss_with_delay_delivers_every_message_once():
     assert channel.lost == 0 and not channel.pending
 
 
-def test_infeasible_loss_and_burst_are_rejected_or_honoured():
-    try:
-        config = ChannelConfig(loss=0.8, burst=2.0)
-    except ValueError:
-        return
-    lost = loss_pattern(config, ROWS, 5000, seed=2)
-    assert lost.mean() == pytest.approx(0.8, abs=0.02)
-    assert run_lengths(lost).mean() == pytest.approx(2.0, rel=0.1)
+@pytest.mark.parametrize(("loss", "burst"), [(0.8, 2.0), (0.51, 1.01), (0.9, 8.0)])
+def test_infeasible_loss_and_burst_are_rejected(loss, burst):
+    """Mean bursts of ``burst`` lost messages with a lost fraction ``loss`` need a good
+    state between bursts: loss <= burst / (1 + burst)."""
+    assert loss > burst / (1.0 + burst)
+    with pytest.raises(ValueError, match="cannot come in bursts"):
+        ChannelConfig(loss=loss, burst=burst)
+
+
+@pytest.mark.parametrize(("loss", "burst"), [(0.6, 2.0), (2.0 / 3.0 - 1e-9, 2.0)])
+def test_loss_and_burst_at_the_feasible_limit_are_honoured(loss, burst):
+    lost = loss_pattern(ChannelConfig(loss=loss, burst=burst), ROWS, 5000, seed=2)
+    assert lost.mean() == pytest.approx(loss, abs=0.02)
+    assert run_lengths(lost).mean() == pytest.approx(burst, rel=0.1)
 
 
 @pytest.mark.parametrize("config", [ChannelConfig(loss=0.3), ChannelConfig(loss=0.3, burst=4)])
@@ -513,3 +519,35 @@ def test_ff_follower_past_the_end_of_its_recorded_path_tracks_its_straight_exten
             assert np.isfinite(cmd.steer[2])
             assert cmd.columns["e_lat_ref"][2] == pytest.approx(0.2, abs=1e-6)
             assert cmd.steer[2] == pytest.approx(-0.06 * 0.2, abs=1e-6)
+
+
+def test_removing_a_link_drops_its_messages_in_flight_and_keeps_the_others():
+    """Three links with a 0.05 s delay; link 1 is removed while messages are in flight: the
+    two remaining receivers get exactly what links 0 and 2 sent, in order, and nothing of
+    link 1; the burst state of the remaining links is kept."""
+    channel = Channel(ChannelConfig(delay=0.05, loss=0.3, burst=3.0), 3, seed=5)
+    spy = Spy()
+    sent = []
+    for k in range(10):
+        t = k * DT
+        values = {"k": np.full(3, float(k)), "who": np.array([0.0, 1.0, 2.0])}
+        channel.transmit(t, np.full(3, float(k)), values)
+        sent.append(values)
+    bad = channel.bad.copy()
+    alive = [m.copy() for _, m, _, _ in channel.pending]
+    channel.remove_row(1)
+    assert channel.rows == 2
+    np.testing.assert_array_equal(channel.bad, bad[[0, 2]])
+    for k in range(10, 30):
+        spy.t = k * DT
+        channel.deliver(k * DT, spy)
+    got = {0: [], 1: []}
+    for _, _, values, mask in spy.calls:
+        assert len(mask) == 2
+        for row in (0, 1):
+            if mask[row]:
+                got[row].append((values["who"][row], values["k"][row]))
+    for row, old in ((0, 0), (1, 2)):
+        expected = [(float(old), float(k)) for k in range(10) if alive[k][old]]
+        assert got[row] == expected
+    assert not channel.pending

@@ -58,16 +58,61 @@ def _write_results(folder: Path, growth: float, strategy: str) -> Path:
     return folder
 
 
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures as they are saved, by file path (their artists hold the drawn data)."""
+    from matplotlib.figure import Figure
+
+    figures: dict[Path, Figure] = {}
+    original = Figure.savefig
+
+    def keep(self, fname, *args, **kwargs):
+        figures[Path(fname)] = self
+        return original(self, fname, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    return figures
+
+
+def assert_draws(figures: dict, folder: Path, errors: pd.DataFrame, summary: pd.DataFrame,
+                 path: pd.DataFrame, verdict: str, strategy: str) -> None:
+    """Each figure shows the tables' own values: one line per vehicle of e_lat and e_heading
+    over l, one bar per vehicle of each norm, the path, and the verdict in the titles."""
+    for name, column in (("lateral_error.png", "e_lat"), ("heading_error.png", "e_heading")):
+        ax = figures[folder / name].axes[0]
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        assert sorted(lines) == [f"vehicle {i}" for i in sorted(errors["index"].unique())]
+        for index, rows in errors.groupby("index"):
+            line = lines[f"vehicle {index}"]
+            np.testing.assert_allclose(line.get_xdata(), rows["l"])
+            np.testing.assert_allclose(line.get_ydata(), rows[column])
+        assert verdict in ax.get_title() and strategy.upper() in ax.get_title()
+    norms = figures[folder / "l2_norms.png"].axes
+    for ax, column in zip(norms[:2], ("l2_e_lat", "l2_e")):
+        heights = [bar.get_height() for bar in ax.patches]
+        np.testing.assert_allclose(heights, summary.sort_values("index")[column])
+        assert verdict in ax.get_title()
+    paths = figures[folder / "paths.png"].axes[0].get_lines()
+    assert any(len(line.get_xdata()) == len(path)
+               and np.allclose(line.get_xdata(), path["x"])
+               and np.allclose(line.get_ydata(), path["y"]) for line in paths)
+
+
 @pytest.mark.parametrize(("growth", "strategy"), [(0.7, "lfp"), (1.4, "ff")])
-def test_plot_results_writes_four_pngs(tmp_path: Path, growth: float, strategy: str) -> None:
+def test_plot_results_draws_the_tables(tmp_path: Path, drawn, growth: float,
+                                       strategy: str) -> None:
     results = _write_results(tmp_path / "run", growth, strategy)
     written = plot_results(results)
     assert [p.name for p in written] == list(FIGURES)
     for name in FIGURES:
-        file = results / "figures" / name
-        assert file.is_file()
-        assert file.stat().st_size > 10_000
-        assert file.read_bytes()[:8] == PNG_MAGIC
+        assert (results / "figures" / name).read_bytes()[:8] == PNG_MAGIC
+    verdict = "not string stable" if growth > 1 else "string stable"
+    assert_draws(drawn, results / "figures", pd.read_csv(results / "errors.csv"),
+                 pd.read_csv(results / "summary.csv"), pd.read_csv(results / "path.csv"),
+                 verdict, strategy)
+    if growth < 1:
+        assert all("not string stable" not in ax.get_title()
+                   for ax in drawn[results / "figures" / "l2_norms.png"].axes[:2])
 
 
 def test_plot_results_custom_out_dir_and_missing_meta(tmp_path: Path) -> None:
@@ -85,7 +130,7 @@ def test_plot_results_missing_summary_raises(tmp_path: Path) -> None:
         plot_results(results)
 
 
-def test_plot_results_of_several_platoons_draws_each_one(tmp_path: Path) -> None:
+def test_plot_results_of_several_platoons_draws_each_one(tmp_path: Path, drawn) -> None:
     """Two platoons in one folder: one set of figures per platoon, each titled with its own
     strategy and verdict, and only its own vehicles drawn."""
     lfp = _write_results(tmp_path / "a", 0.7, "lfp")
@@ -109,6 +154,11 @@ def test_plot_results_of_several_platoons_draws_each_one(tmp_path: Path) -> None
     assert sorted({p.parent.name for p in written}) == ["platoon_1", "platoon_2"]
     assert len(written) == 2 * len(FIGURES)
     assert all(p.read_bytes()[:8] == PNG_MAGIC for p in written)
+    for number, folder, verdict, strategy in ((1, lfp, "string stable", "lfp"),
+                                              (2, ff, "not string stable", "ff")):
+        assert_draws(drawn, run / "figures" / f"platoon_{number}",
+                     pd.read_csv(folder / "errors.csv"), pd.read_csv(folder / "summary.csv"),
+                     pd.read_csv(folder / "path.csv"), verdict, strategy)
 
 
 @pytest.mark.parametrize(("file_format", "magic"), [("pdf", b"%PDF"), ("svg", b"<?xml")])

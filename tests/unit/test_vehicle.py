@@ -278,3 +278,98 @@ def test_steering_ramp_matches_a_fine_step_reference(vx, delta0, steer_rate):
     scale = np.maximum(np.abs(reference[[VY, R]]), 0.01)
     assert np.max(np.abs(state[0, [VY, R]] - reference[[VY, R]]) / scale) < 1e-3
     np.testing.assert_allclose(state[0, [X, Y, PSI]], reference[[X, Y, PSI]], rtol=0, atol=1e-6)
+
+
+def test_derivative_is_the_bicycle_model():
+    """vehicle.derivative (the model as one readable function) against the equations written
+    out above, over random states, steering angles and speeds (the kinematic floor of the
+    slip angles, MIN_DYNAMIC_SPEED, included)."""
+    rng = np.random.default_rng(3)
+    n = 50
+    state = np.column_stack((rng.uniform(-100, 100, n), rng.uniform(-100, 100, n),
+                             rng.uniform(-4, 4, n), rng.uniform(-2, 2, n),
+                             rng.uniform(-1, 1, n)))
+    delta, vx = rng.uniform(-0.5, 0.5, n), rng.uniform(0.2, 40.0, n)
+    got = vehicle.derivative(state, delta, vx, P)
+    for i in range(n):
+        v = max(vx[i], vehicle.MIN_DYNAMIC_SPEED)
+        _, _, psi, vy, r = state[i]
+        front = CF * (delta[i] - (vy + A * r) / v) * np.cos(delta[i])
+        rear = CR * (B * r - vy) / v
+        expected = [vx[i] * np.cos(psi) - vy * np.sin(psi), vx[i] * np.sin(psi) + vy * np.cos(psi),
+                    r, (front + rear) / M - vx[i] * r, (A * front - B * rear) / IZ]
+        np.testing.assert_allclose(got[i], expected, rtol=1e-12, atol=1e-12)
+
+
+def test_rk4_is_fourth_order_and_passes_the_stage_times():
+    """y' = -2 y + cos(3 tau) over one step: the error of classical RK4 against the exact
+    solution falls 16-fold per halving of the step, and the stages see tau = 0, h/2, h/2, h."""
+    def exact(t):  # y(0) = 1
+        c = 1.0 - 2.0 / 13.0
+        return c * np.exp(-2.0 * t) + (2.0 * np.cos(3.0 * t) + 3.0 * np.sin(3.0 * t)) / 13.0
+
+    errors = []
+    for h in (0.2, 0.1, 0.05):
+        y = vehicle.rk4(lambda s, tau: -2.0 * s + np.cos(3.0 * tau), np.array([1.0]), h)
+        errors.append(abs(y[0] - exact(h)))
+    assert 24.0 < errors[0] / errors[1] < 40.0 and 24.0 < errors[1] / errors[2] < 40.0
+    taus = []
+    vehicle.rk4(lambda s, tau: taus.append(tau) or np.zeros_like(s), np.zeros(1), 0.3)
+    assert taus == [0.0, 0.15, 0.15, 0.3]
+    # A single step of y' = y is the degree-4 Taylor polynomial of e^h.
+    h = 0.1
+    assert vehicle.rk4(lambda s, tau: s, np.array([1.0]), h)[0] == pytest.approx(
+        1 + h + h**2 / 2 + h**3 / 6 + h**4 / 24, rel=1e-15)
+
+
+@pytest.mark.parametrize("steer_rate", [0.0, 0.4])
+def test_step_is_rk4_of_the_derivative(steer_rate):
+    """The written-out step equals RK4 of vehicle.derivative with the steering ramping at
+    steer_rate within the step (in sub-steps of dt / substeps)."""
+    state = np.array([[1.0, 2.0, 0.4, 0.3, 0.1], [0.0, 0.0, -1.0, -0.2, 0.05]])
+    delta, vx, dt = np.array([0.03, -0.05]), np.array([4.0, 25.0]), 0.02
+    n = vehicle.substeps(vx, dt, P)
+    h, reference = dt / n, state.copy()
+    for j in range(n):
+        start = delta + steer_rate * j * h
+        reference = vehicle.rk4(
+            lambda s, tau, start=start: vehicle.derivative(s, start + steer_rate * tau, vx, P),
+            reference, h)
+    got = vehicle.step(state, delta, vx, dt, P, steer_rate)
+    np.testing.assert_allclose(got, reference, rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("vx", [0.2, 0.8])
+def test_kinematic_step_below_the_dynamic_speed_rolls_on_the_exact_circle(vx):
+    """Below MIN_DYNAMIC_SPEED the vehicle rolls without slip: r = vx tan(delta) / L,
+    vy = b r, so the C.G. moves on a circle; after 2 s of steps its pose is the exact
+    pose of constant body velocities (within the midpoint rule's O(dt^2))."""
+    delta, dt, steps = 0.3, 0.01, 200
+    state = np.array([[3.0, -1.0, 0.5, 0.0, 0.0]])
+    for _ in range(steps):
+        state = vehicle.step(state, np.array([delta]), np.array([vx]), dt, P)
+    r = vx * np.tan(delta) / L
+    vy = B * r
+    t, psi0 = steps * dt, 0.5
+    psi = psi0 + r * t
+    x = 3.0 + (vx * (np.sin(psi) - np.sin(psi0)) + vy * (np.cos(psi) - np.cos(psi0))) / r
+    y = -1.0 + (-vx * (np.cos(psi) - np.cos(psi0)) + vy * (np.sin(psi) - np.sin(psi0))) / r
+    np.testing.assert_allclose(state[0], [x, y, psi, vy, r], rtol=0, atol=1e-7)
+
+
+def test_kinematic_step_with_a_steering_ramp_ends_at_the_end_angle():
+    """Steering ramping at 0.5 rad/s over a step of 0.1 s at 0.5 m/s: vy and r end at their
+    kinematic values for the end angle; the pose moves with the mid-step angle."""
+    delta, rate, dt, vx = 0.1, 0.5, 0.1, 0.5
+    state = vehicle.step(np.zeros((1, 5)), np.array([delta]), np.array([vx]), dt, P,
+                         np.array([rate]))
+    end, mid = delta + rate * dt, delta + 0.5 * rate * dt
+    r_end, r_mid = vx * np.tan(end) / L, vx * np.tan(mid) / L
+    assert state[0, R] == pytest.approx(r_end, rel=1e-12)
+    assert state[0, VY] == pytest.approx(B * r_end, rel=1e-12)
+    assert state[0, PSI] == pytest.approx(dt * r_mid, rel=1e-12)
+    psi_mid = 0.5 * dt * r_mid
+    assert state[0, X] == pytest.approx(
+        dt * (vx * np.cos(psi_mid) - B * r_mid * np.sin(psi_mid)), rel=1e-12)
+    assert state[0, Y] == pytest.approx(
+        dt * (vx * np.sin(psi_mid) + B * r_mid * np.cos(psi_mid)), rel=1e-12)
