@@ -47,8 +47,6 @@ class VehicleEvents:
         self.started: dict[str, bool] = {}    # fallback kind -> a valid sample was seen
         self.waiting: dict[str, list] = {}    # kind -> the start-up wait, in case it never ends
         self.invalid: dict[str, int] = {}     # kind -> invalid samples after the first valid
-        self.first: tuple[float, float] | None = None
-        self.last: tuple[float, float] | None = None
         self.saturated = 0  # samples with tyre_usage >= 1
 
     def feed(self, log: pd.DataFrame) -> None:
@@ -59,8 +57,6 @@ class VehicleEvents:
             return
         t, l = log["t"].to_numpy(), log["l"].to_numpy()
         e_lat = np.abs(log["e_lat"].to_numpy())
-        if self.first is None:
-            self.first = (t[0], l[0])
         self._runs("lane_departure", e_lat > self.limit, t, l, e_lat)
         if "tyre_usage" in log:
             used = log["tyre_usage"].to_numpy(dtype=float)
@@ -82,7 +78,6 @@ class VehicleEvents:
             mask = ~valid & ever
             self.invalid[kind] = self.invalid.get(kind, 0) + int(mask.sum())
             self._runs(kind, mask, t, l, e_lat)
-        self.last = (t[-1], l[-1])
 
     def _runs(self, kind: str, mask: np.ndarray, t, l, e_lat) -> None:
         current = self.open.pop(kind, None)

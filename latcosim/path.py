@@ -248,7 +248,7 @@ def read_polyline(path, allow_crossing: bool = False):
     if len(x) < 2 or length < 10.0:
         raise LatcosimError(f"desired-path polyline {path} is too short ({len(x)} points, "
                             f"{length:.1f} m): give at least 10 m")
-    closed = bool(np.hypot(x[-1] - x[0], y[-1] - y[0]) < 2.0) and length > 20.0
+    closed = bool(np.hypot(x[-1] - x[0], y[-1] - y[0]) < 2.0 and length > 20.0)
     if closed:
         x, y = x[:-1], y[:-1]
     if not allow_crossing and crosses_itself(x, y, closed):

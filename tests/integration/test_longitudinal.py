@@ -10,6 +10,7 @@ from latcosim import cosim
 from latcosim.formation import insert_platoon
 from latcosim.platoon import plan
 from latcosim.sumo import Simulation
+from tests.integration.conftest import assert_roster, ids
 
 
 def _setup(net, **road):
@@ -68,11 +69,16 @@ def test_speed_and_odometer_match_an_unperturbed_run(straight_net):
     assert np.max(np.abs(lateral)) < 1e-6
 
 
-def test_sumo_sees_the_lateral_pose(straight_net):
-    """A desired lane change on edge c: SUMO puts the vehicles on lane 1 because latcosim's
-    pose is there (SUMO's own lane changing is off)."""
-    config, path, plan_ = _setup(
-        straight_net, lane_changes=[{"edge": "c", "pos": 50.0, "length": 60.0, "to_lane": 1}])
+@pytest.mark.parametrize("change", [{"edge": "c", "pos": 50.0, "length": 60.0, "to_lane": 1},
+                                    {"at": 650.0, "length": 60.0, "to_lane": 1}])
+def test_sumo_sees_the_lateral_pose(straight_net, change):
+    """A desired lane change on edge c (given by edge and position, or by the distance along
+    the route: a (400 m) + b (200 m) + 50 m): SUMO puts the vehicles on lane 1 because
+    latcosim's pose is there (SUMO's own lane changing is off)."""
+    config, path, plan_ = _setup(straight_net, lane_changes=[change])
+    # The desired path moves one lane (3.2 m) to the left over l = 650..710 m, not before.
+    at = path.at(np.array([0.0, 645.0, 715.0, 900.0]))
+    np.testing.assert_allclose(np.diff(at.y), [0.0, 3.2, 0.0], atol=0.01)
     sim = _start(config)
     try:
         group, = cosim.insert_groups(sim, [config], [path], [plan_])
@@ -87,3 +93,30 @@ def test_sumo_sees_the_lateral_pose(straight_net):
     e_lat = recorder.column("e_lat")[-1]
     np.testing.assert_allclose(offsets, e_lat, atol=0.01)
     assert np.max(np.abs(recorder.column("e_lat"))) == pytest.approx(0.0, abs=0.2)
+
+
+@pytest.mark.parametrize("model", ["IDM", "ACC", "CACC"])
+def test_car_following_models_reach_sumo(straight_net, model):
+    """platoon.car_following sets SUMO's model of the platoon's vehicle type: through the
+    6 m/s section the speeds differ from Krauss's (the option is not ignored), the roster is
+    whole and every vehicle stays on its lane centre."""
+    def run(name):
+        data = {"road": {"net": str(straight_net), "route": ["a", "b", "c"]},
+                "platoon": {"vehicles": 3, "speed": 10.0, "spacing": 20.0, "start": 0.0,
+                            "car_following": name, "time_gap": 1.2},
+                "controller": {"strategy": "lfp"}, "output": {"figures": False}}
+        return cosim.run(configuration.load(data, straight_net.parent), progress=False)
+
+    krauss, other = run("Krauss"), run(model)
+    for result in (krauss, other):
+        assert_roster(result, ids(3))
+    assert other.meta["config"]["platoon"]["car_following"] == model
+    assert other.trajectory["speed"].min() < 6.5  # SUMO's speed limit holds for every model
+    difference = 0.0
+    for vehicle in ids(3):
+        a, b = (r.trajectory[r.trajectory["vehicle"] == vehicle]["speed"].to_numpy()
+                for r in (krauss, other))
+        n = min(len(a), len(b))
+        difference = max(difference, float(np.max(np.abs(a[:n] - b[:n]))))
+    assert difference > 0.1
+    assert other.summary["max_abs_e_lat"].max() < 1e-6

@@ -62,6 +62,31 @@ def test_cut_in_at_an_arc_length():
     assert cut["vehicle"].iloc[0] == "v2"
 
 
+@pytest.mark.parametrize("member", [1, 4])
+def test_removing_the_leader_or_the_last_member(member):
+    """The leader leaves: v2 leads the rest (its index stays 2, it follows no one and is
+    judged as the chain's first); the last leaves: the others are untouched."""
+    result = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4", "simulation.max_time=40",
+                                    f"removals=[{{time=20.0, member={member}}}]"),
+                       progress=False)
+    gone = f"v{member}"
+    assert result.meta["left"] == [gone]
+    assert list(dict.fromkeys(result.trajectory["vehicle"])) == ids(4)
+    left = result.events[result.events["kind"] == "member_left"]
+    assert list(left["vehicle"]) == [gone] and left["t"].iloc[0] == pytest.approx(20.0, abs=0.02)
+    log = result.trajectory
+    after = log[(log["vehicle"] == gone) & (log["t"] > 20.05)]
+    assert after["l"].isna().all()  # no rows of it once it left
+    stayed = log[(log["vehicle"] != gone) & (log["t"] > 20.05)]
+    assert stayed["l"].notna().all() and set(stayed["vehicle"]) == set(ids(4)) - {gone}
+    if member == 1:
+        # v2 now leads: no predecessor's messages, so it steers like a leader (no u_l).
+        v2 = log[(log["vehicle"] == "v2") & (log["t"] > 20.5)]
+        assert v2["v2v_valid"].all()
+        assert not ((result.events["kind"] == "v2v_fallback")
+                    & (result.events["vehicle"] == "v2")).any()
+
+
 def test_a_removed_member_is_recorded_and_the_chain_closes():
     result = cosim.run(paper_config("paper_lfp", "platoon.vehicles=4",
                                     "removals=[{time=30.0, member=2}]"), progress=False)
@@ -115,6 +140,23 @@ def test_v2v_delay_beyond_the_time_gap_falls_back_to_feedforward():
     step = result.meta["config"]["simulation"]["step"]
     assert result.meta["fallback_time_s"]["v2v_fallback"] == pytest.approx(
         {v: n * step for v, n in steps.items()}, abs=1e-6)
+
+
+def test_sensing_range_shorter_than_the_spacing_hides_every_predecessor():
+    """FF with sensing.range = 5 m and followers 20 m apart: no follower ever sees its
+    predecessor, so each tracks the straight it was seeded with and logs sensing_valid =
+    false throughout, with one sensing_fallback interval; the leader is unaffected."""
+    result = cosim.run(paper_config("paper_ff", "platoon.vehicles=3", "sensing.range=5.0",
+                                    "simulation.max_time=20"), progress=False)
+    assert result.meta["left"] == []
+    log = result.trajectory
+    assert list(dict.fromkeys(log["vehicle"])) == ids(3)
+    assert not log[log["index"] > 1]["sensing_valid"].any()
+    assert log[log["index"] == 1]["sensing_valid"].all()
+    fallback = result.events[result.events["kind"] == "sensing_fallback"]
+    assert sorted(fallback["vehicle"]) == ["v2", "v3"]
+    assert result.meta["events"]["sensing_fallback"] == 2
+    assert set(result.meta["events"]) <= {"sensing_fallback", "lane_departure"}
 
 
 @pytest.mark.parametrize(("override", "needle"), [

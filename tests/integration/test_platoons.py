@@ -6,8 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import cosim
-from latcosim import contract
+from latcosim import contract, cosim
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 pytestmark = pytest.mark.integration

@@ -38,6 +38,18 @@ def test_adopted_platoon_is_string_stable_and_tracks_closely(adopted):
     assert speeds.min() > 9.5 and speeds.max() <= 10.0 + 1e-9
 
 
+def test_platoon_adopted_by_ids_in_the_given_order():
+    """platoon.source = "ids": exactly the named vehicles of the demand, in the given order
+    (leader first), whatever their order in the demand."""
+    config = paper_config("test_track_scenario", "platoon.vehicles=2", "platoon.source=ids",
+                          "platoon.ids=['cav1', 'cav3']", "simulation.max_time=120")
+    result = cosim.run(config, progress=False)
+    assert result.meta["left"] == []
+    assert list(dict.fromkeys(result.trajectory["vehicle"])) == ["cav1", "cav3"]
+    assert list(result.trajectory.drop_duplicates("vehicle")["index"]) == [1, 2]
+    assert result.meta["config"]["platoon"]["ids"] == ["cav1", "cav3"]
+
+
 def test_unknown_vehicle_type_is_one_line_exit_2():
     result = subprocess.run(
         [sys.executable, "-m", "latcosim.cli", "run", str(EXPERIMENTS / "test_track_scenario.toml"),

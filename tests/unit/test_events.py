@@ -291,3 +291,27 @@ def test_contacts_are_intervals_with_their_peak_and_sumos_word():
     assert rows[1]["detail"].endswith("peak overlap 0.05 m, not reported by SUMO")
     assert {r["kind"] for r in rows} == {"collision"}
     assert log.peak == {"v3": pytest.approx(0.28)}
+def test_never_valid_follower_counts_its_whole_wait_from_a_late_start():
+    """A follower that starts at t = 5 s, l = 100 m and never hears its predecessor: one
+    fallback from its first sample to its last, and (t_end - t_start) / step + 1 samples of
+    fallback time (not counted from t = 0 or from l)."""
+    t = 5.0 + 0.1 * np.arange(8)
+    log = pd.DataFrame({"t": t, "l": 100.0 + 2.0 * np.arange(8), "index": 2, "e_lat": 0.0,
+                        "v2v_valid": False})
+    stream = VehicleEvents("v2", LANE, WIDTH, 0.1)
+    stream.feed(log.iloc[:3])
+    stream.feed(log.iloc[3:])
+    rows, seconds = stream.finish()
+    assert [(r["t"], r["l"], r["detail"]) for r in rows] == [
+        (5.0, 100.0, "until t = 5.70 s, l = 114.0 m (0.70 s)")]
+    assert seconds == {"v2v_fallback": 0.8}
+
+
+def test_valid_flags_read_back_as_objects_are_booleans():
+    """A valid column of Python objects (as a table with missing values holds it) is read as
+    booleans: the fallback is where it is False."""
+    frame = trajectory()
+    frame["v2v_valid"] = frame["v2v_valid"].astype(object)
+    rows = derived_events(frame, LANE, WIDTH)
+    fallbacks = {(r["vehicle"], round(r["t"], 6)) for r in rows if r["kind"] == "v2v_fallback"}
+    assert fallbacks == {("p1", 0.5), ("p1", 1.0), ("p2", 0.0)}

@@ -373,3 +373,52 @@ def test_kinematic_step_with_a_steering_ramp_ends_at_the_end_angle():
         dt * (vx * np.cos(psi_mid) - B * r_mid * np.sin(psi_mid)), rel=1e-12)
     assert state[0, Y] == pytest.approx(
         dt * (vx * np.sin(psi_mid) + B * r_mid * np.cos(psi_mid)), rel=1e-12)
+
+
+def test_parameter_limits_are_inclusive_and_messages_name_the_key():
+    """A zero overhang and a body exactly as long as C.G.-to-front plus overhang are valid;
+    beyond them the error names the key and the rule."""
+    assert BicycleParameters(front_overhang=0.0).cg_to_front_bumper == pytest.approx(A)
+    exact = BicycleParameters(length=A + 0.9, front_overhang=0.9)
+    assert exact.length == pytest.approx(exact.cg_to_front_bumper)
+    with pytest.raises(ValueError, match=r"^vehicle.front_overhang must not be negative$"):
+        BicycleParameters(front_overhang=-0.01)
+    with pytest.raises(ValueError, match=r"^vehicle.length must cover cg_to_front_axle \+ "
+                                         r"front_overhang$"):
+        BicycleParameters(length=A + 0.9 - 1e-6, front_overhang=0.9)
+    with pytest.raises(ValueError, match=r"^vehicle.mass must be positive, got 0.0$"):
+        BicycleParameters(mass=0.0)
+
+
+def test_no_vehicles_is_an_empty_step():
+    empty = np.zeros((0, 5))
+    assert vehicle.substeps(np.zeros(0), 0.01, P) == vehicle.substeps(
+        np.array([vehicle.MIN_DYNAMIC_SPEED]), 0.01, P)
+    assert vehicle.step(empty, np.zeros(0), np.zeros(0), 0.01, P).shape == (0, 5)
+
+
+@pytest.mark.parametrize("vx", [1.5, 2.0, 2.5])
+def test_blend_band_mixes_the_two_models_linearly(vx):
+    """Between MIN_DYNAMIC_SPEED (1 m/s) and FULL_DYNAMIC_SPEED (3 m/s) one step is
+    w * dynamic + (1 - w) * kinematic with w = (vx - 1) / 2: the dynamic part from RK4 of
+    the derivative (tested above), the kinematic part the midpoint step of rolling without
+    slip, written out here."""
+    state = np.array([[2.0, 1.0, 0.3, 0.05, 0.02]])
+    delta, dt, rate = 0.1, 0.01, 0.2
+    n = vehicle.substeps(np.array([vx]), dt, P)
+    dynamic = state.copy()
+    for j in range(n):
+        start = delta + rate * j * dt / n
+        dynamic = vehicle.rk4(lambda s, tau, start=start: vehicle.derivative(
+            s, np.array([start + rate * tau]), np.array([vx]), P), dynamic, dt / n)
+    r_mid = vx * np.tan(delta + 0.5 * dt * rate) / L
+    psi_mid = 0.3 + 0.5 * dt * r_mid
+    r_end = vx * np.tan(delta + dt * rate) / L
+    kinematic = np.array([
+        2.0 + dt * (vx * np.cos(psi_mid) - B * r_mid * np.sin(psi_mid)),
+        1.0 + dt * (vx * np.sin(psi_mid) + B * r_mid * np.cos(psi_mid)),
+        0.3 + dt * r_mid, B * r_end, r_end])
+    w = (vx - 1.0) / 2.0
+    got = vehicle.step(state, np.array([delta]), np.array([vx]), dt, P, np.array([rate]))
+    np.testing.assert_allclose(got[0], w * dynamic[0] + (1 - w) * kinematic, rtol=1e-12,
+                               atol=1e-14)
