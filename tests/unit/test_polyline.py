@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -128,7 +130,7 @@ def crosses_by_brute_force(x, y, closed: bool) -> bool:
     (the closing segment included for a loop, adjacent to the first and the last); a
     crossing is 0 < s, t < 1."""
     points = list(zip(x, y)) + ([(x[0], y[0])] if closed else [])
-    segments = list(zip(points[:-1], points[1:]))
+    segments = list(itertools.pairwise(points))
     n = len(segments)
     for i in range(n):
         for j in range(i + 2, n):
