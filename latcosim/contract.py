@@ -132,7 +132,7 @@ KINDS = ("cut_in", "collision", "cleared", "member_left", "teleport", "stalled",
 """Values of ``events.csv`` ``kind`` (counts per kind in ``meta.json`` ``events``)."""
 
 META_KEYS = ("config", "versions", "complete", "message", "steps", "window", "string_stable",
-             "events", "left", "off_road", "fallback_time_s")
+             "events", "left", "members", "off_road", "fallback_time_s")
 """Keys every ``meta.json`` holds (others may follow; with several platoons ``platoons``)."""
 
 WHERE = "latcosim/contract.py FILES"

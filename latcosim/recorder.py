@@ -113,9 +113,10 @@ class Recorder:
         if "index" in self.labels:
             data["index"] = np.full(len(t), self.labels["index"][k])
         for name in names:
-            # A column another group records but this one does not: missing values.
+            # A column another group records but this one does not: missing values (of the
+            # contract's type, so a boolean column stays true/false/empty in the files).
             data[name] = (self.store.column(name, k, start, stop) if name in self._columns
-                          else np.full(len(t), np.nan))
+                          else _missing(name, len(t)))
         # Further labels (``platoon``) come last, so the contract's column order stays.
         for label, values in self.labels.items():
             data.setdefault(label, np.full(len(t), values[k]))
@@ -138,3 +139,13 @@ class Recorder:
         if not frames:
             return pd.DataFrame({"t": [], "vehicle": []})
         return pd.concat(frames, ignore_index=True)
+
+
+def _missing(name: str, rows: int):
+    """``rows`` missing values of trajectory column ``name``: nullable booleans for the
+    contract's boolean columns, NaN otherwise."""
+    from latcosim.contract import FILES
+
+    if any(c.name == name and c.type == "bool" for c in FILES["trajectory.csv"]):
+        return pd.array([pd.NA] * rows, dtype="boolean")
+    return np.full(rows, np.nan)

@@ -73,6 +73,11 @@ def assert_roster(result, vehicles: list[str], left: tuple[str, ...] = (),
     assert list(result.summary["vehicle"]) == stayed, ("summary", list(result.summary["vehicle"]))
     assert list(dict.fromkeys(result.errors["vehicle"])) == stayed
     assert result.meta["left"] == list(left), result.meta["left"]
+    members = result.meta["members"]
+    assert list(members) == vehicles, list(members)
+    assert all(members[v]["fate"] != "finished" for v in left), members
+    if complete:
+        assert all(members[v]["fate"] == "finished" for v in stayed), members
     gone = result.events[result.events["kind"] == "member_left"]
     assert sorted(gone["vehicle"]) == sorted(left), gone
     assert result.meta["events"].get("member_left", 0) == len(left)

@@ -47,7 +47,7 @@ def test_quick_run_without_a_config(quick_run):
     assert list(summary["vehicle"]) == ["v1", "v2"]
     trajectory = pd.read_csv(out / "trajectory.csv")
     assert list(dict.fromkeys(trajectory["vehicle"])) == ["v1", "v2"]
-    assert contract.problems(out, contract.conditions({"lfp"})) == []
+    assert contract.problems(out, contract.conditions({"lfp"}, network_path=True)) == []
     assert meta["config"]["platoon"]["spacing"] == 25.0
     assert meta["window"]["end"] == pytest.approx(meta["path"]["length"])
 
@@ -63,7 +63,11 @@ def test_resolved_config_reruns_the_same_experiment(quick_run, tmp_path):
     assert result.returncode == 0, result.stderr
     for name in ("summary.csv", "errors.csv", "trajectory.csv", "events.csv", "path.csv"):
         assert (rerun / name).read_bytes() == (out / name).read_bytes(), name
-    assert json.loads((rerun / "meta.json").read_text())["config"] == configuration.to_dict(again)
+    config = json.loads((rerun / "meta.json").read_text())["config"]
+    assert config["output"].pop("directory") == str(rerun)
+    expected = configuration.to_dict(again)
+    expected["output"].pop("directory")
+    assert config == expected
 
 
 def test_plot_writes_the_figures(quick_run, tmp_path):

@@ -102,7 +102,7 @@ def test_car_following_models_reach_sumo(straight_net, model):
     whole and every vehicle stays on its lane centre."""
     def run(name):
         data = {"road": {"net": str(straight_net), "route": ["a", "b", "c"]},
-                "platoon": {"vehicles": 3, "speed": 10.0, "spacing": 20.0, "start": 0.0,
+                "platoon": {"vehicles": 3, "speed": 10.0, "spacing": 30.0, "start": 0.0,
                             "car_following": name, "time_gap": 1.2},
                 "controller": {"strategy": "lfp"}, "output": {"figures": False}}
         return cosim.run(configuration.load(data, straight_net.parent), progress=False)

@@ -11,10 +11,6 @@ import pytest
 from latcosim import contract, cosim
 from tests.integration.conftest import assert_roster, ids, paper_config
 
-FF_LOSES_MEMBERS = pytest.mark.xfail(
-    strict=True, reason="the paper's FF run loses v5 and v10 to SUMO (their poses cut the "
-    "hairpin; engineer 'fates' fixes this in issue 10.6): remove this marker when it lands")
-
 
 def test_lfp_lateral_error_norm_strictly_decreases(paper_runs):
     result = paper_runs["paper_lfp_12"]
@@ -30,7 +26,6 @@ def test_lfp_lateral_error_norm_strictly_decreases(paper_runs):
     assert result.summary["ratio_e_lat"].iloc[1:].max() < 0.9
 
 
-@FF_LOSES_MEMBERS
 def test_ff_norms_strictly_increase(paper_runs):
     result = paper_runs["paper_ff_12"]
     assert_roster(result, ids(12))
@@ -104,7 +99,7 @@ def test_exports_follow_the_contract(paper_runs, tmp_path, name, strategy):
     latcosim/contract.py (the README's table is generated from it)."""
     result = paper_runs[name]
     out = result.export(tmp_path / "run")
-    present = contract.conditions({strategy}, ff_followers=strategy == "ff")
+    present = contract.conditions({strategy}, ff_followers=strategy == "ff", network_path=True)
     assert contract.problems(out, present) == []
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is True
