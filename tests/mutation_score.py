@@ -16,11 +16,19 @@ SURVIVED = {0, 5}
 NO_TESTS = {33}
 
 
+def _codes(meta: Path) -> dict:
+    """The exit codes of one module's mutants (empty while mutmut is writing the file)."""
+    try:
+        return json.loads(meta.read_text())["exit_code_by_key"]
+    except (json.JSONDecodeError, KeyError):
+        return {}
+
+
 def scores(root: Path = Path("mutants")) -> dict[str, tuple[int, int, int, int]]:
     """Module -> (mutants run, killed, survived, not covered)."""
     out = {}
     for meta in sorted(root.rglob("*.py.meta")):
-        codes = json.loads(meta.read_text())["exit_code_by_key"]
+        codes = _codes(meta)
         done = [c for c in codes.values() if c is not None]
         if not codes:
             continue
@@ -35,7 +43,7 @@ def survivors(root: Path = Path("mutants")) -> list[str]:
     """Names of the mutants that survived or that no test covers."""
     names = []
     for meta in sorted(root.rglob("*.py.meta")):
-        codes = json.loads(meta.read_text())["exit_code_by_key"]
+        codes = _codes(meta)
         names += [k for k, c in codes.items() if c in SURVIVED | NO_TESTS]
     return names
 

@@ -173,3 +173,24 @@ def test_crossing_of_the_last_segments_and_of_the_closing_segment():
     loop = [0.0, 10.0, 10.0, 20.0, 20.0], [0.0, -5.0, 5.0, 5.0, -4.0]
     assert crosses_by_brute_force(*loop, True) and crosses_itself(*loop, True)
     assert not crosses_by_brute_force(*loop, False) and not crosses_itself(*loop, False)
+
+
+def test_touching_is_not_crossing():
+    """Only proper crossings count: a vertex lying on a non-adjacent segment (the path
+    touches itself) or a segment ending on another is not a crossing; moved across by 1 mm
+    it is."""
+    x, y = [0.0, 10.0, 10.0, 5.0, 5.0], [0.0, 0.0, 5.0, 5.0, 0.0]
+    assert crosses_by_brute_force(x, y, False) is False
+    assert crosses_itself(x, y, False) is False
+    y[-1] = -0.001
+    assert crosses_itself(x, y, False) is True
+
+
+def test_a_two_point_polyline_is_a_straight_desired_path(tmp_path):
+    """The shortest valid polyline (two points, 15 m) gives a straight desired path of that
+    length, heading along it, with no curvature."""
+    x, y, closed = read_polyline(_write(tmp_path, [0.0, 9.0], [0.0, 12.0]))
+    path = DesiredPath.from_polyline(x, y, closed=closed)
+    assert path.length == pytest.approx(15.0, rel=1e-6)
+    np.testing.assert_allclose(path.curve.heading, np.arctan2(12.0, 9.0), atol=1e-6)
+    np.testing.assert_allclose(path.curve.curvature, 0.0, atol=1e-6)
