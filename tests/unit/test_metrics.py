@@ -211,3 +211,61 @@ def test_norms_heading_part_is_its_own_integral():
 def test_norms_of_nothing():
     row = Norms().row()
     assert row["l2_e_lat"] == 0.0 and row["l2_e"] == 0.0 and row["max_abs_e_lat"] == -np.inf
+
+
+def test_grid_of_several_platoons_with_a_late_starter():
+    """With a platoon column: one block per (platoon, index, vehicle) in that order, the
+    labels carried, a fresh 0..n-1 index, and NaN on the grid points before a vehicle's
+    first sample (left) and after its last (right)."""
+    a = trajectory_log("p2.v1", 1, np.linspace(20.0, 60.0, 81), 3).assign(platoon=2)
+    b = trajectory_log("p1.v2", 2, np.linspace(-5.0, 100.0, 211), 4).assign(platoon=1)
+    grid = np.arange(0.0, 80.0 + 1e-9, 1.0)
+    out = on_arc_length_grid(pd.concat([a, b], ignore_index=True), grid)
+    assert list(out.columns) == ["vehicle", "index", "l", *GRID_COLUMNS, "platoon"]
+    assert list(out.index) == list(range(2 * len(grid)))
+    assert list(out.drop_duplicates("vehicle")[["vehicle", "index", "platoon"]].itertuples(
+        index=False, name=None)) == [("p1.v2", 2, 1), ("p2.v1", 1, 2)]
+    late = out[out["vehicle"] == "p2.v1"]
+    inside = (grid >= 20.0) & (grid <= 60.0)
+    assert np.isnan(late["e_lat"].to_numpy()[~inside]).all()
+    np.testing.assert_allclose(late["e_lat"].to_numpy()[inside],
+                               np.interp(grid[inside], a["l"], a["e_lat"]), rtol=1e-12)
+
+
+def test_string_stable_per_platoon_with_its_own_first_vehicle():
+    """Several platoons: each platoon's first vehicle (lowest index, e.g. 2 after its leader
+    left) has no predecessor and is not judged; every other vehicle's ratio must be < 1."""
+    summary = pd.DataFrame({
+        "vehicle": ["p1.v1", "p1.v2", "p2.v2", "p2.v3"], "index": [1, 2, 2, 3],
+        "l2_e_lat": [1.0, 0.5, 3.0, 2.0], "l2_e": [1.0, 0.6, 3.0, 2.5], "platoon": [1, 1, 2, 2]})
+    from latcosim.metrics import with_ratios
+
+    summary = with_ratios(summary)
+    assert np.isnan(summary["ratio_e_lat"].iloc[2])  # p2.v2 opens its platoon
+    assert string_stable(summary) == {"e_lat": True, "e": True}
+    growing = summary.copy()
+    growing.loc[3, ["ratio_e_lat"]] = 1.0  # not strictly below one
+    assert string_stable(growing) == {"e_lat": False, "e": True}
+
+
+def test_grid_sampler_piece_without_new_samples_emits_nothing_and_goes_on():
+    """A piece whose samples are all behind (a step back) or NaN (left) reaches no new grid
+    point: it returns none, and the next pieces continue the interpolation; grid points
+    before the first sample are NaN."""
+    from latcosim.metrics import GridSampler
+
+    grid = np.arange(0.0, 10.0 + 1e-9, 1.0)
+    sampler = GridSampler(grid, names=("e_lat",))
+    first = sampler.feed(np.array([2.5, 4.2]), {"e_lat": np.array([25.0, 42.0])})
+    np.testing.assert_array_equal(first["l"], [0.0, 1.0, 2.0, 3.0, 4.0])
+    assert np.isnan(first["e_lat"][:3]).all()
+    np.testing.assert_allclose(first["e_lat"][3:], [30.0, 40.0])
+    for l in (np.array([3.0, 4.0]), np.array([np.nan]), np.array([])):
+        nothing = sampler.feed(l, {"e_lat": 7.0 * np.ones(len(l))})
+        assert len(nothing["l"]) == 0 and len(nothing["e_lat"]) == 0
+    rest = sampler.feed(np.array([6.2, 9.0]), {"e_lat": np.array([62.0, 90.0])})
+    np.testing.assert_allclose(rest["l"], [5.0, 6.0, 7.0, 8.0, 9.0])
+    np.testing.assert_allclose(rest["e_lat"], [50.0, 60.0, 70.0, 80.0, 90.0])
+    end = sampler.finish()
+    np.testing.assert_array_equal(end["l"], [10.0])
+    assert np.isnan(end["e_lat"]).all()
