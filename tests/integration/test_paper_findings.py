@@ -99,7 +99,8 @@ def test_exports_follow_the_contract(paper_runs, tmp_path, name, strategy):
     latcosim/contract.py (the README's table is generated from it)."""
     result = paper_runs[name]
     out = result.export(tmp_path / "run")
-    present = contract.conditions({strategy}, ff_followers=strategy == "ff", network_path=True)
+    present = contract.conditions({strategy}, ff_followers=strategy == "ff", network_path=True,
+                                  speed_cap=False)  # the paper configs keep their speed
     assert contract.problems(out, present) == []
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is True

@@ -56,7 +56,7 @@ def test_platoons_with_their_own_strategies(tmp_path):
     # (each law's columns empty for the other platoon's vehicles).
     out = results.export(tmp_path / "run")
     present = contract.conditions({"lfp", "ff"}, ff_followers=True, network_path=True,
-                                  several_groups=True)
+                                  several_groups=True, speed_cap=False)
     assert contract.problems(out, present) == []
     trajectory = pd.read_csv(out / "trajectory.csv", low_memory=False)
     assert list(dict.fromkeys(trajectory["vehicle"])) == ids(3, platoons=2)
