@@ -105,7 +105,7 @@ def contact_summary(events: pd.DataFrame) -> dict:
         if "peak overlap " in detail:
             peak = float(detail.split("peak overlap ")[1].split(" m")[0])
             entry["peak_overlap_m"] = max(entry["peak_overlap_m"] or 0.0, peak)
-    return {"count": int(len(rows)),
+    return {"count": len(rows),
             "not_reported_by_sumo": int(rows["detail"].fillna("").str.contains(
                 "not reported by SUMO").sum()),
             "vehicles": vehicles}

@@ -31,9 +31,9 @@ from scipy.ndimage import maximum_filter1d
 
 from latcosim.geometry import (
     FIT_SPACING,
-    arc_table,
     Chord,
     Curve,
+    arc_table,
     fit_spline,
     project_on_windows,
     resample_for_fit,
@@ -92,7 +92,7 @@ def drawn_curvature(x: np.ndarray, y: np.ndarray, closed: bool,
     """
     chord = resample_for_fit(x, y, closed)
     s, xs, ys = chord.s, chord.x, chord.y
-    k = max(int(round(half_chord / FIT_SPACING)), 1)
+    k = max(round(half_chord / FIT_SPACING), 1)
     if closed:
         xs, ys = xs[:-1], ys[:-1]
         idx = np.arange(len(xs))

@@ -57,7 +57,6 @@ class InsertionRefused(LatcosimError):
 
     def explained(self, reasons: dict[str, str]) -> str:
         """The one-line message with SUMO's reasons (vehicle id -> SUMO's message)."""
-        pc = self.config.platoon
         first = next((v for v in self.refused if v in reasons), None)
         said = f"SUMO: {reasons[first]}" if first else "SUMO refused them, see its log"
         insist = ("let SUMO insert them anyway with platoon.emergency_insert = true (--set "

@@ -26,6 +26,7 @@ there; the plan avoids it wherever another sequence drives the route.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 from latcosim.exceptions import NetworkError
@@ -209,7 +210,7 @@ def plan_lanes(net, edges: list[str], preference: int | str = 0,
                 f"no lane of edge '{edge.id}' allows {vehicle_class} vehicles: choose another "
                 "route or set simulation.vehicle_class")
     links = [connections(net, net.getEdge(a), net.getEdge(b), vehicle_class)
-             for a, b in zip(edges[:-1], edges[1:])]
+             for a, b in itertools.pairwise(edges)]
     _check_reachable(info, links, vehicle_class)
     closing = (connections(net, net.getEdge(edges[-1]), net.getEdge(edges[0]), vehicle_class)
                if len(edges) > 1 and closed is not False else {})
@@ -248,7 +249,7 @@ def _solve(info: list[_Edge], links, final, start: int | None):
     the last edge may end the route; ``start`` fixes the entry lane of the first edge."""
     k_last = len(info) - 1
     # best[k][entry] = (cost to the end, exit lane, change, compressed, next entry)
-    best: list[dict] = [dict() for _ in info]
+    best: list[dict] = [{} for _ in info]
     for k in range(k_last, -1, -1):
         edge = info[k]
         for entry in edge.allowed:

@@ -355,7 +355,7 @@ def _hatch_missing(ax: Any, summary: pd.DataFrame, meta: dict[str, Any]) -> None
         ax.bar(fate["index"], top, fill=False, hatch="//", edgecolor=color, lw=0.8)
         ax.annotate(f"{vid} {_fate_text(fate)}\nl = {fate['l']:.0f} m", (fate["index"], 0.5 * top),
                     rotation=90, ha="center", va="center", fontsize=7, color=color)
-    ticks = sorted(set(int(t) for t in ax.get_xticks()) | {f["index"] for _, f in missing})
+    ticks = sorted({int(t) for t in ax.get_xticks()} | {f["index"] for _, f in missing})
     ax.set_xticks(ticks)
     ax.set_ylim(top=top)
 

@@ -9,6 +9,7 @@ vehicle class, through connections the class may use, as duarouter's default doe
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 from latcosim.exceptions import NetworkError
@@ -23,7 +24,7 @@ def route_between(net, from_edge: str, to_edge: str, vehicle_class: str | None,
         if not net.hasEdge(e):
             raise NetworkError(f"edge '{e}' is not in the network (check the edge ids)")
     edges: list[str] = []
-    for a, b in zip(stops[:-1], stops[1:]):
+    for a, b in itertools.pairwise(stops):
         found, _ = net.getOptimalPath(net.getEdge(a), net.getEdge(b), fastest=True,
                                       vClass=vehicle_class)
         if not found:

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import random
 import subprocess
-import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 
 SEED = 42
 """Seed of the trips and of duarouter."""

@@ -22,7 +22,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import catalogue  # noqa: E402
+import catalogue
 
 COLUMNS = ["network", "kind", "route", "strategy", "exit", "complete", "lost",
            "route_length_m", "min_radius_drawn_m", "min_radius_path_m", "speed_min",
@@ -88,9 +88,9 @@ def runs(ff: bool):
 
 def markdown(table: pd.DataFrame) -> str:
     """The README table."""
-    lines = ["| network | route | strategy | route length [m] | min radius drawn / path [m] "
+    lines = [("| network | route | strategy | route length [m] | min radius drawn / path [m] "
              "| speed [m/s] | leader max abs(e_lat) [m] | verdict e_lat | complete | lost "
-             "| wall [s] |", "|" + "---|" * 11]
+             "| wall [s] |"), "|" + "---|" * 11]
     for _, r in table.iterrows():
         def num(v, fmt="{:.1f}"):
             return "-" if v is None or pd.isna(v) else fmt.format(v)

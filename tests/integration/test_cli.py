@@ -101,8 +101,8 @@ def _bad_inputs(tmp):
         "unknown edge": (quick()[:4] + ("start_straight no_such_edge",) + quick()[5:],
                          "no_such_edge"),
         "disconnected route": (quick()[:4] + ("start_straight turn_2",) + quick()[5:],
-                               "no lane sequence drives the route from 'start_straight' to "
-                               "'turn_2'"),
+                               ("no lane sequence drives the route from 'start_straight' to "
+                               "'turn_2'")),
         "zero vehicles": (quick()[:-3] + ("0", "--speed", "10"), "vehicles"),
         "negative speed": (quick()[:-1] + ("-3",), "speed"),
         "unknown strategy": (quick("--set", "controller.strategy=pid"), "pid"),

@@ -29,7 +29,7 @@ def quick(out, net, route, speed, *extra):
     result = subprocess.run(
         [sys.executable, "-m", "latcosim.cli", "run", "--net", str(net), "--route", route,
          "--strategy", "lfp", "--vehicles", "6", "--speed", str(speed), "--out", str(out),
-         *extra], capture_output=True, text=True, timeout=900)
+         *extra], capture_output=True, text=True, timeout=900, check=False)
     assert result.returncode == 0, result.stderr[-2000:]
     meta = json.loads((out / "meta.json").read_text())
     trajectory = pd.read_csv(out / "trajectory.csv")

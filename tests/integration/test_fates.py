@@ -70,6 +70,7 @@ def test_a_light_held_red_gives_a_stall_naming_it_and_ends_the_run_early(held_re
                    "--set", "simulation.stall_limit=60"])
     assert status == 2
     import json
+
     import pandas as pd
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is False

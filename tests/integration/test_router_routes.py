@@ -24,8 +24,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "experiments" / "real_networks"))
 
-import catalogue  # noqa: E402
-from run_catalogue import lost_members, run_one  # noqa: E402
+import catalogue
+from run_catalogue import lost_members, run_one
 
 UTURN = ("the route turns around on the spot (SUMO's turnaround connection, R < 1 m drawn): "
          "no curvature-bounded path fits in the lane, the leader is 0.31 m off")

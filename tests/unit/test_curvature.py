@@ -90,7 +90,7 @@ def test_a_u_turn_between_adjacent_lanes_is_reported_not_hidden():
     would take the path 3.45 m off the drawn lane, more than a lane width, so the bound gives
     way there, and the report says so; the path still makes the U-turn."""
     x, y = corner_polyline(1.6, turn=math.pi)
-    curve, offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
+    curve, _offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
                                            lane_width=LANE_WIDTH)
     assert report.min_radius_drawn < 2.0
     assert not report.met
@@ -109,7 +109,7 @@ def test_drivable_arcs_are_left_alone(radius):
     """Arcs wider than the vehicle's limit keep their curvature 1/R and stay on the drawn
     centre (no bound, no departure)."""
     x, y = corner_polyline(radius, turn=math.pi / 2, straight=80.0)
-    curve, offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
+    curve, _offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
                                            lane_width=LANE_WIDTH, smoothing_length=1.0)
     assert not report.bounded and report.met
     middle = np.abs(curve.l - (80.0 + radius * math.pi / 4)) < radius * math.pi / 8
@@ -146,7 +146,7 @@ def test_adaptive_smoothing_removes_the_kinks_of_sparse_shape_points():
     fine = smooth_curve(x, y, closed=False, smoothing_length=1.0)
     inner = (fine.l > 60.0) & (fine.l < fine.l[-1] - 60.0)
     assert np.max(fine.curvature[inner]) * radius > 10.0
-    curve, offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
+    curve, _offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
                                            lane_width=LANE_WIDTH)
     inner = (curve.l > 60.0) & (curve.l < curve.l[-1] - 60.0)
     assert report.adaptive and report.smoothing[1] > 10.0
@@ -161,7 +161,7 @@ def test_drawn_curvature_of_an_arc_and_of_a_kink():
     """Circle through points 2 m either side: 1/R on an arc; 2 sin(theta/2) / 2 m at a
     kink of theta."""
     x, y = corner_polyline(20.0, straight=30.0)
-    s, kappa = drawn_curvature(x, y, False)
+    _s, kappa = drawn_curvature(x, y, False)
     assert np.max(kappa) == pytest.approx(1.0 / 20.0, rel=0.02)
     theta = np.radians(10.0)
     t = np.arange(0.0, 30.0 + 1e-9, 1.0)

@@ -4,8 +4,8 @@ eclipse-sumo wheel ships; no simulation), route sources, and the default spacing
 from __future__ import annotations
 
 import argparse
-import xml.etree.ElementTree as ElementTree
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest

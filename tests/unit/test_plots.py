@@ -230,7 +230,7 @@ def test_a_lost_member_gets_a_hatched_bar_and_a_marked_line_end() -> None:
         "string_stable": None, "verdict_reason": "chain broken: v2 lost (route end)"}
     summary = pd.DataFrame({"vehicle": ["v1", "v3"], "index": [1, 3], "l2_e_lat": [1.0, 0.5],
                             "platoon": [1, 1]})
-    fig, ax = plt.subplots()
+    _, ax = plt.subplots()
     ax.bar(summary["index"], summary["l2_e_lat"])
     _hatch_missing(ax, summary, meta)
     hatched = [p for p in ax.patches if p.get_hatch()]
@@ -239,7 +239,7 @@ def test_a_lost_member_gets_a_hatched_bar_and_a_marked_line_end() -> None:
     assert any("v2 lost: route end" in t.get_text() for t in ax.texts)
     trajectory = pd.DataFrame({"vehicle": ["v2"] * 3 + ["v1"], "t": [1.0, 2.0, 3.0, 1.0],
                                "x": [0.0, 1.0, 2.5, 7.0], "y": [0.0, 0.5, 1.5, 7.0]})
-    fig, ax = plt.subplots()
+    _fig, ax = plt.subplots()
     _mark_line_ends([ax], trajectory, meta)
     (end,) = ax.lines
     assert (end.get_xdata()[0], end.get_ydata()[0]) == (2.5, 1.5)
