@@ -13,7 +13,6 @@ Example (in a notebook)::
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -93,16 +92,14 @@ class Run:
         if self._results is not None:
             return getattr(self._results, name)
         if name not in self._tables:
-            from latcosim.exports import read_table, table_file
+            from latcosim.exports import table_file
+            from latcosim.readback import read_table
 
             if name == "events" and not table_file(self.directory, name).is_file():
                 self._tables[name] = pd.DataFrame(columns=["t", "l", "vehicle", "kind",
                                                            "detail"])
-            else:
-                try:
-                    self._tables[name] = read_table(self.directory, name)
-                except FileNotFoundError as exc:
-                    raise LatcosimError(f"{exc}: give the folder of a latcosim run") from None
+            else:  # a damaged table: one line naming the file (ResultsError)
+                self._tables[name] = read_table(self.directory, name, rows=False)
         return self._tables[name]
 
     summary = property(lambda self: self._table("summary"), doc="Per-vehicle L2 norms.")
@@ -117,11 +114,9 @@ class Run:
         if self._results is not None:
             return self._results.meta
         if "meta" not in self._tables:
-            file = self.directory / "meta.json"
-            if not file.is_file():
-                raise LatcosimError(f"{self.directory} lacks meta.json: give the folder of "
-                                    "a latcosim run")
-            self._tables["meta"] = json.loads(file.read_text())
+            from latcosim.readback import read_meta
+
+            self._tables["meta"] = read_meta(self.directory)
         return self._tables["meta"]
 
     @property
@@ -197,10 +192,12 @@ def run(config: ConfigLike, overrides: Mapping[str, Any] | None = None,
 
 def load(directory: str | Path) -> Run:
     """A results folder written by ``latcosim run`` (or :meth:`Run.save`) as a :class:`Run`."""
-    directory = Path(directory)
-    if not (directory / "meta.json").is_file():
-        raise LatcosimError(f"{directory} lacks meta.json: give the folder of a latcosim run")
-    return Run(directory=directory)
+    from latcosim.readback import folder_of, read_meta
+
+    directory = folder_of(Path(directory))
+    run = Run(directory=directory)
+    run._tables["meta"] = read_meta(directory)  # damaged or missing: one line naming it
+    return run
 
 
 def analyze(config: ConfigLike | None = None, overrides: Mapping[str, Any] | None = None

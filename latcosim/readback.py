@@ -107,6 +107,6 @@ def read_table(results: Path, name: str, rows: bool = True) -> pd.DataFrame:
         raise ResultsError(f"{file} has no rows (header only): the run recorded nothing to "
                            "read here")
     for column in NUMERIC.get(name, []):
-        if not pd.api.types.is_numeric_dtype(table[column]):
+        if not table.empty and not pd.api.types.is_numeric_dtype(table[column]):
             raise ResultsError(f"{file}: column {column} holds values that are not numbers")
     return table
