@@ -53,15 +53,18 @@ def read_table(directory: Path, name: str, columns: list[str] | None = None) -> 
     return pd.read_csv(file, usecols=columns, low_memory=False)
 
 
-def write_parquet(parts, file: Path) -> int:
+def write_parquet(parts, file: Path, header: list[str] | None = None) -> int:
     """Write DataFrames with equal columns to one Parquet file, part by part; returns the
-    number of rows."""
+    number of rows. With no rows the file holds the ``header`` columns (an incomplete run's
+    table still reads with its columns)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     writer, rows, schema = None, 0, None
     try:
         for part in parts:
+            if len(part.columns) == 0:
+                continue
             table = pa.Table.from_pandas(part, preserve_index=False)
             if writer is None:
                 schema = table.schema
@@ -74,7 +77,7 @@ def write_parquet(parts, file: Path) -> int:
         if writer is not None:
             writer.close()
     if writer is None:
-        pd.DataFrame().to_parquet(file)
+        pd.DataFrame(columns=header or []).to_parquet(file)
     return rows
 
 

@@ -218,7 +218,7 @@ class Results:
                 def parquet(table, name):
                     return lambda f: write_parquet(
                         [_with_header(table, f"{name}.csv")] if isinstance(table, pd.DataFrame)
-                        else _parts(table), f)
+                        else _parts(table), f, header=EMPTY_HEADERS.get(f"{name}.csv"))
 
                 writers = {f"{name}.parquet": parquet(table, name) for name, table in (
                     ("path", self.path), ("trajectory", self._trajectory),

@@ -64,3 +64,13 @@ def test_load_names_a_damaged_table(tmp_path, summary, needle):
 def test_a_header_only_table_of_an_incomplete_run_reads_as_empty(tmp_path):
     run = latcosim.load(folder(tmp_path, summary=SUMMARY.splitlines()[0] + "\n"))
     assert run.summary.empty and "l2_e_lat" in run.summary.columns
+
+
+def test_an_empty_parquet_table_keeps_its_header(tmp_path):
+    import pandas as pd
+
+    from latcosim.exports import write_parquet
+
+    write_parquet(iter([]), tmp_path / "trajectory.parquet", header=["t", "vehicle", "index"])
+    table = pd.read_parquet(tmp_path / "trajectory.parquet")
+    assert table.empty and list(table.columns) == ["t", "vehicle", "index"]
