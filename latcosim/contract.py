@@ -127,7 +127,7 @@ ROW_ORDER = {
     "events.csv": "in t order, ties by vehicle",
 }
 
-KINDS = ("cut_in", "collision", "cleared", "member_left", "teleport", "stalled",
+KINDS = ("cut_in", "collision", "cleared", "member_left", "teleport", "stalled", "diverged",
          "v2v_fallback", "sensing_fallback", "lane_departure", "tyre_saturation")
 """Values of ``events.csv`` ``kind`` (counts per kind in ``meta.json`` ``events``)."""
 
