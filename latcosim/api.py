@@ -251,7 +251,7 @@ def sweep(file: str | Path, out: str | Path | None = None, workers: int | None =
           scheduler: str | None = None, progress: bool = False) -> Sweep:
     """``latcosim sweep``: run every point of a sweep file not done before (each in its own
     process) and summarise; see the README's "Sweeps"."""
-    from latcosim.sweep import run_sweep
+    from latcosim.sweep_run import run_sweep
 
     outcome = run_sweep(Path(file), Path(out) if out is not None else None, workers,
                         scheduler, not progress)

@@ -478,7 +478,7 @@ def _config(args) -> int:
 
 
 def _sweep(args) -> int:
-    from latcosim.sweep import run_sweep
+    from latcosim.sweep_run import run_sweep
 
     outcome = run_sweep(args.sweep, args.out, args.workers, args.scheduler, args.quiet,
                         args.dry_run)

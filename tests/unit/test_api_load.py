@@ -74,3 +74,16 @@ def test_an_empty_parquet_table_keeps_its_header(tmp_path):
     write_parquet(iter([]), tmp_path / "trajectory.parquet", header=["t", "vehicle", "index"])
     table = pd.read_parquet(tmp_path / "trajectory.parquet")
     assert table.empty and list(table.columns) == ["t", "vehicle", "index"]
+
+
+def test_the_api_functions_stay_functions_after_every_module_is_imported():
+    """A submodule named like an API function would replace it on the package once imported
+    (``latcosim.sweep`` became the sweep module when another test imported it)."""
+    import importlib
+    import pkgutil
+
+    for module in pkgutil.iter_modules(latcosim.__path__):
+        importlib.import_module(f"latcosim.{module.name}")
+    for name in latcosim.__all__:
+        assert callable(getattr(latcosim, name)) and not isinstance(getattr(latcosim, name),
+                                                                     type(latcosim)), name

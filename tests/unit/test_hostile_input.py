@@ -320,8 +320,8 @@ def test_sigterm_handler_turns_into_an_interrupt():
 
 
 def test_a_sweep_keeps_another_sweeps_definition(tmp_path):
-    from latcosim.sweep import write_definition
     from latcosim.sweep_plan import expand, load_sweep
+    from latcosim.sweep_run import write_definition
 
     file = tmp_path / "s.toml"
     file.write_text(f'base = "{PAPER}"\nout = "out"\n[grid]\n"platoon.vehicles" = [2, 3]\n')

@@ -12,8 +12,8 @@ import pytest
 from latcosim import config as configuration
 from latcosim.config import parse_override
 from latcosim.exceptions import LatcosimError
-from latcosim.sweep import _verdict, summary_table
 from latcosim.sweep_plan import config_hash, expand, load_sweep, render, toml_literal
+from latcosim.sweep_run import _verdict, summary_table
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "experiments" / "paper_lfp.toml"
