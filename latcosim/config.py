@@ -40,8 +40,8 @@ class RoadConfig:
     net : str
         SUMO ``.net.xml`` file.
     path_file : str
-        Optional TOML file with ``route``, ``lane`` and ``lane_changes`` (as below); its
-        values replace the ones given here.
+        Optional TOML file with ``route``, ``lane`` and ``lane_changes`` (as below); it
+        fills the ones not given here (a key given in the config or by ``--set`` wins).
     route : tuple of str
         Edges of the desired path; a route whose last edge leads back to its first is a
         circuit, driven lap after lap.
@@ -587,7 +587,8 @@ def resolve_paths(data: dict, base: Path) -> dict:
             if key not in ("route", "lane", "lane_changes"):
                 raise ConfigError(f"unknown key '{key}' in path file {road['path_file']} "
                                   "(known: route, lane, lane_changes)")
-        road.update(extra)
+        for key, value in extra.items():
+            road.setdefault(key, value)  # the config and --set win over the path file
     return data
 
 

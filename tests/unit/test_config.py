@@ -220,13 +220,12 @@ def test_path_file_supplies_route_lane_and_lane_changes(tmp_path):
                          {"edge": "u", "pos": 10, "length": 40.0, "to_lane": 1}],
     })
     config_file = write(tmp_path / "cfg" / "run.toml", {
-        "road": {"net": "n.net.xml", "path_file": "desired_path.toml", "route": ["old"],
-                 "lane": 0},
+        "road": {"net": "n.net.xml", "path_file": "desired_path.toml", "route": ["old"]},
     })
     config = load_file(config_file)
     assert config.road.path_file == str((tmp_path / "cfg" / "desired_path.toml").resolve())
-    assert config.road.route == ("s", "t", "u")  # the path file's values win
-    assert config.road.lane == 1
+    assert config.road.route == ("old",)  # a key the config gives wins
+    assert config.road.lane == 1  # the others come from the path file
     assert config.road.lane_changes == (LaneChange("t", 30.0, 55.0, 0),
                                         LaneChange("u", 10.0, 40.0, 1))
     assert isinstance(config.road.lane_changes[1].pos, float)
@@ -290,3 +289,15 @@ def test_build_directly():
     assert road.lane_changes[0] == LaneChange("a", 1.0, 2.0, 1)
     with pytest.raises(ConfigError, match="unknown config key 'road.foo'"):
         build(RoadConfig, {"foo": 1}, "road")
+
+
+def test_set_wins_over_the_path_file():
+    """``road.path_file`` fills the road keys not given; ``--set`` (or the config) wins:
+    the paper's path file has 4 lane changes per lap, ``--set road.lane_changes=[]`` none."""
+    from latcosim.config import load_file
+
+    paper = Path(__file__).resolve().parents[2] / "experiments" / "paper_lfp.toml"
+    assert len(load_file(paper).road.lane_changes) == 4
+    assert load_file(paper, ["road.lane_changes=[]"]).road.lane_changes == ()
+    assert load_file(paper, ["road.lane=1"]).road.lane == 1
+    assert load_file(paper).road.lane == 0
