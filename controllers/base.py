@@ -13,6 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from controllers.gains import ControllerGains, feedforward_gain
+from latcosim import kernels as k
 from latcosim.channel import Information
 from latcosim.vehicle import BicycleParameters
 
@@ -27,6 +28,8 @@ class Observation:
     ``e_heading`` [rad], their time derivatives ``e_lat_rate`` [m/s] and
     ``e_heading_rate`` [rad/s], ``l_rate`` [m/s], and the path ``curvature`` [1/m] at ``l``.
     ``visible[i]``: vehicle ``i``'s onboard sensor sees its predecessor (None: all do).
+    ``rows``: the same values packed as rows (:data:`latcosim.kernels.OBS_ROWS` x vehicles,
+    rows ``latcosim.kernels.OBS_*``) for the compiled kernels; see :meth:`packed`.
     """
 
     t: float
@@ -44,6 +47,31 @@ class Observation:
     l_rate: np.ndarray
     curvature: np.ndarray
     visible: np.ndarray | None = None
+    rows: np.ndarray | None = None
+
+    @classmethod
+    def of_rows(cls, rows: np.ndarray, t: float, visible: np.ndarray | None = None):
+        """The observation whose fields are the rows of the packed array ``rows`` (from
+        :func:`latcosim.kernels.track`)."""
+        return cls(t, rows[k.OBS_X], rows[k.OBS_Y], rows[k.OBS_PSI], rows[k.OBS_VX],
+                   rows[k.OBS_VY], rows[k.OBS_R], rows[k.OBS_L], rows[k.OBS_E_LAT],
+                   rows[k.OBS_E_HEADING], rows[k.OBS_E_LAT_RATE], rows[k.OBS_E_HEADING_RATE],
+                   rows[k.OBS_L_RATE], rows[k.OBS_CURVATURE], visible, rows)
+
+    def packed(self) -> np.ndarray:
+        """The values as the kernels' packed rows (built if the observation has none)."""
+        if self.rows is not None:
+            return self.rows
+        rows = np.zeros((k.OBS_ROWS, len(self.vx)))
+        for index, value in ((k.OBS_X, self.x), (k.OBS_Y, self.y), (k.OBS_PSI, self.psi),
+                             (k.OBS_VX, self.vx), (k.OBS_VY, self.vy), (k.OBS_R, self.r),
+                             (k.OBS_L, self.l), (k.OBS_E_LAT, self.e_lat),
+                             (k.OBS_E_HEADING, self.e_heading),
+                             (k.OBS_E_LAT_RATE, self.e_lat_rate),
+                             (k.OBS_E_HEADING_RATE, self.e_heading_rate),
+                             (k.OBS_L_RATE, self.l_rate), (k.OBS_CURVATURE, self.curvature)):
+            rows[index] = value
+        return rows
 
 
 @dataclass(frozen=True)
@@ -146,3 +174,9 @@ def feedforward(gains: ControllerGains, p: BicycleParameters, vx):
     if gains.k_ff is not None:
         return np.full(np.shape(vx), gains.k_ff)
     return feedforward_gain(p, vx, gains.k_p[1])
+
+
+def kernel_gains(gains: ControllerGains) -> np.ndarray:
+    """The gains as the kernels take them: ``k_p[0], k_p[1], k_d[0], k_d[1]``, then ``k_lp``
+    and ``k_ld`` (:mod:`latcosim.kernels`)."""
+    return np.array([*gains.k_p, *gains.k_d, *gains.k_lp, *gains.k_ld], dtype=float)

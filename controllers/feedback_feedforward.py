@@ -12,14 +12,16 @@ follower keeps tracking the path recorded so far, extended straight past its end
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from controllers.base import Chain, Command, Observation, feedback, feedforward
+from controllers.base import Chain, Command, Observation, kernel_gains
 from controllers.gains import ControllerGains
+from latcosim import kernels
 from latcosim.channel import Information, Sensor
 from latcosim.sensing import RecordedPaths
-from latcosim.tracking import error_rates
-from latcosim.vehicle import BicycleParameters
+from latcosim.vehicle import BicycleParameters, vehicle_row
 
 
 class FeedbackFeedforward:
@@ -36,30 +38,28 @@ class FeedbackFeedforward:
         self.parameters = parameters
         self.paths = RecordedPaths(self.chain.rows, history_length=4.0 * spacing + 200.0)
         self._seeded = False
+        self._gains = kernel_gains(gains)
+        self._k_ff = math.nan if gains.k_ff is None else float(gains.k_ff)
+        self._leaders = np.flatnonzero(self.chain.leaders)
 
     def relink(self, leaving: int) -> None:
         """Vehicle ``leaving`` (index among the vehicles) left: its follower now follows
         its predecessor, reusing what the leaving vehicle had recorded of that one."""
         remove, relocate = self.chain.leave(leaving)
+        self._leaders = np.flatnonzero(self.chain.leaders)
         if remove is None:
             return
         self.paths.relink(remove, relocate)
         self.sensor.rows -= 1
 
     def steer(self, obs: Observation) -> Command:
-        """Leaders on the desired path, followers on their recorded reference paths."""
-        g, n, chain = self.gains, len(obs.vx), self.chain
-        k_ff = feedforward(g, self.parameters, obs.vx)
-        # One platoon: slices (views) instead of index arrays.
-        lead = slice(0, 1) if chain.single else chain.leaders
-        steer = np.empty(n)
-        steer[lead] = feedback(g, obs.e_lat[lead], obs.e_heading[lead], obs.e_lat_rate[lead],
-                               obs.e_heading_rate[lead]) + k_ff[lead] * obs.curvature[lead]
+        """Leaders on the desired path, followers on their recorded reference paths
+        (:func:`latcosim.kernels.ff_steer`)."""
+        n, chain = len(obs.vx), self.chain
         nan = np.full(n, np.nan)
         columns = {"e_lat_ref": nan, "e_heading_ref": nan.copy(), "curvature_ref": nan.copy()}
+        f, p = chain.followers, chain.predecessors
         if chain.rows:
-            f, p = ((slice(1, None), slice(None, -1)) if chain.single else
-                    (chain.followers, chain.predecessors))
             x, y, psi = obs.x[p], obs.y[p], obs.psi[p]
             if not self._seeded:
                 gap = np.hypot(x - obs.x[f], y - obs.y[f])
@@ -70,12 +70,12 @@ class FeedbackFeedforward:
             sensing = np.ones(n, bool)
             sensing[f] = visible
             columns["sensing_valid"] = sensing
-            ref = self.paths.project(obs.x[f], obs.y[f], obs.psi[f])
-            rates = error_rates(ref.e_lat, ref.e_heading, ref.curvature, obs.vx[f], obs.vy[f],
-                                obs.r[f])
-            steer[f] = feedback(g, ref.e_lat, ref.e_heading, rates.e_lat, rates.e_heading) \
-                + k_ff[f] * ref.curvature
-            columns["e_lat_ref"][f] = ref.e_lat
-            columns["e_heading_ref"][f] = ref.e_heading
-            columns["curvature_ref"][f] = ref.curvature
+            reference = self.paths.project_rows(obs.x[f], obs.y[f], obs.psi[f])
+            columns["e_lat_ref"][f] = reference[1]
+            columns["e_heading_ref"][f] = reference[2]
+            columns["curvature_ref"][f] = reference[3]
+        else:
+            reference = np.zeros((4, 0))
+        steer = kernels.ff_steer(obs.packed(), self._leaders, f, p, self._gains,
+                                 vehicle_row(self.parameters), self._k_ff, reference)
         return Command(steer=steer, columns=columns)

@@ -11,13 +11,16 @@ the V2V channel (delay, loss, rate: :mod:`latcosim.channel`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from controllers.base import Chain, Command, Observation, feedback, feedforward
+from controllers.base import Chain, Command, Observation, kernel_gains
 from controllers.gains import ControllerGains
+from latcosim import kernels
 from latcosim.channel import Channel, Information
 from latcosim.v2v import MessageBuffers
-from latcosim.vehicle import BicycleParameters
+from latcosim.vehicle import BicycleParameters, vehicle_row
 
 
 class LearnFromPredecessor:
@@ -38,6 +41,8 @@ class LearnFromPredecessor:
         names = [f"y{j}" for j in range(self.width)] + [f"dy{j}" for j in range(self.width)]
         self.messages = MessageBuffers(rows, (*names, "u_l"),
                                        history_length=4.0 * spacing + 200.0)
+        self._gains = kernel_gains(gains)
+        self._k_ff = math.nan if gains.k_ff is None else float(gains.k_ff)
 
     def relink(self, leaving: int) -> None:
         """Vehicle ``leaving`` (index among the vehicles) left: its follower now follows
@@ -50,35 +55,23 @@ class LearnFromPredecessor:
             self.channel.remove_row(remove)
 
     def steer(self, obs: Observation) -> Command:
-        """Feedback on the desired-path errors plus the learned term."""
-        g, n = self.gains, len(obs.vx)
-        u_l = feedforward(g, self.parameters, obs.vx) * obs.curvature
-        valid = np.ones(n, dtype=bool)
-        if self.chain.rows:
-            # One platoon: slices (views) instead of index arrays.
-            chain = self.chain
-            follower = slice(1, None) if chain.single else chain.followers
-            sender = slice(None, -1) if chain.single else chain.predecessors
+        """Feedback on the desired-path errors plus the learned term
+        (:func:`latcosim.kernels.lfp_steer`)."""
+        chain, messages = self.chain, self.messages
+        if chain.rows:
             if self.channel is not None:
-                self.channel.deliver(obs.t, self.messages)
-            msg, ok = self.messages.receive(obs.l[follower])
-            learned = msg["u_l"]
-            for j in range(self.width):
-                learned = learned + (g.k_lp[j] * msg[f"y{j}"] + g.k_ld[j] * msg[f"dy{j}"])
-            u_l[follower] = learned if ok.all() else np.where(ok, learned, u_l[follower])
-            valid[follower] = ok
-            # The senders' y and y' = dy/dl (zero where the path point stands still).
-            l_rate = obs.l_rate[sender]
-            l_rate = np.where(np.abs(l_rate) > 1e-6, l_rate, np.inf)
-            outgoing = {"u_l": u_l[sender]}
-            ys = (obs.e_lat, obs.e_heading)
-            rates = (obs.e_lat_rate, obs.e_heading_rate)
-            for j in range(self.width):
-                outgoing[f"y{j}"] = ys[j][sender]
-                outgoing[f"dy{j}"] = rates[j][sender] / l_rate
+                self.channel.deliver(obs.t, messages)
+            messages.locate(obs.l[chain.followers])
+        h = messages.history
+        steer, u_l, valid, outgoing = kernels.lfp_steer(
+            obs.packed(), chain.followers, chain.predecessors, self._gains,
+            vehicle_row(self.parameters), self._k_ff, self.width, h.values, h.count,
+            messages.pointer, messages.width)
+        if chain.rows:
             if self.channel is None:
-                self.messages.send(obs.l[sender], outgoing)
+                messages.send_rows(outgoing)
             else:
-                self.channel.transmit(obs.t, obs.l[sender], outgoing)
-        steer = feedback(g, obs.e_lat, obs.e_heading, obs.e_lat_rate, obs.e_heading_rate) + u_l
+                names = messages.channels
+                self.channel.transmit(obs.t, outgoing[:, 0],
+                                      {name: outgoing[:, k] for k, name in enumerate(names, 1)})
         return Command(steer=steer, columns={"u_l": u_l, "v2v_valid": valid})

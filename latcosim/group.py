@@ -12,12 +12,12 @@ import numpy as np
 
 from controllers.base import Observation
 from controllers.registry import make_controller
-from latcosim import fates, vehicle
+from latcosim import fates, kernels, vehicle
 from latcosim.channel import Information
 from latcosim.config import Config
 from latcosim.exceptions import LatcosimError
 from latcosim.footprint import CHECK_STEPS, Footprints
-from latcosim.path import DesiredPath, wrap_angle
+from latcosim.path import DesiredPath
 from latcosim.platoon import Plan, Platoon
 from latcosim.recorder import Recorder
 from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
@@ -25,7 +25,6 @@ from latcosim.speed_cap import SpeedCap
 from latcosim.stall import Stalled, StallWatch
 from latcosim.sumo import Simulation, VehicleLost
 from latcosim.surroundings import NEARBY_RADIUS, Surroundings
-from latcosim.tracking import error_rates
 
 HALF_PI = 0.5 * np.pi
 
@@ -163,24 +162,23 @@ class Group:
     def lateral(self, sim: Simulation, vx: np.ndarray, t: float):
         """Steps 2-4 of the loop for SUMO's speeds ``vx`` [m/s] at time ``t`` [s]: errors,
         steering, one step of the bicycle model; records the step and returns the new
-        front-bumper poses ``(x, y, SUMO angle)``."""
+        front-bumper poses ``(x, y, SUMO angle)``. The per-vehicle arithmetic runs in the
+        compiled kernels of :mod:`latcosim.kernels`."""
         p, dt = self.config.vehicle, self.config.simulation.step
         platoon = self.platoon
         self.vx = vx
         state = platoon.state
-        x, y, psi = state[:, vehicle.X], state[:, vehicle.Y], state[:, vehicle.PSI]
-        track = self.path.project(x, y, platoon.l)
-        e_heading = wrap_angle(psi - track.heading)
-        vy, r = state[:, vehicle.VY], state[:, vehicle.R]
-        rates = error_rates(track.e_lat, e_heading, track.curvature, vx, vy, r)
-        observation = Observation(
-            t=t, x=x, y=y, psi=psi, vx=vx, vy=vy, r=r, l=track.l, e_lat=track.e_lat,
-            e_heading=e_heading, e_lat_rate=rates.e_lat, e_heading_rate=rates.e_heading,
-            l_rate=rates.l, curvature=track.curvature,
-            visible=self.surroundings.visible(sim, x, y))
-        command = self.controller.steer(observation)
-        steer = np.minimum(np.maximum(command.steer, -p.max_steer), p.max_steer)
-        distance = np.abs(track.e_lat)
+        rows = self.path.track(state, vx, platoon.l)
+        x, y, psi = rows[kernels.OBS_X], rows[kernels.OBS_Y], rows[kernels.OBS_PSI]
+        l, e_lat = rows[kernels.OBS_L], rows[kernels.OBS_E_LAT]
+        e_heading = rows[kernels.OBS_E_HEADING]
+        visible = self.surroundings.visible(sim, x, y)
+        command = self.controller.steer(Observation.of_rows(rows, t, visible))
+        previous = self.previous
+        steer, ramp = kernels.steer_hold(command.steer, command.steer if previous is None
+                                         else previous,
+                                         previous is not None, p.max_steer, dt)
+        distance = np.abs(e_lat)
         platoon.off_road |= distance > self.config.simulation.off_road_distance
         self.wide = distance > WIDE_FRACTION * self.path.lane_width
         columns = command.columns
@@ -188,38 +186,35 @@ class Group:
             columns = {**columns, "tyre_usage": vehicle.tyre_usage(state, steer, vx, p)}
         if self.speed_cap is not None:
             # Takes effect in SUMO's next longitudinal move.
-            columns = {**columns, "speed_cap": self.speed_cap.apply(sim, platoon.ids, track.l)}
+            columns = {**columns, "speed_cap": self.speed_cap.apply(sim, platoon.ids, l)}
         self.recorder.record(t, {
-            "x": x, "y": y, "heading": psi, "speed": vx, "steer": steer, "l": track.l,
-            "e_lat": track.e_lat, "e_heading": e_heading, "vy": vy, "r": r,
-            "off_road": platoon.off_road, **columns}, platoon.rows)
-        platoon.l = track.l
+            "x": x, "y": y, "heading": psi, "speed": vx, "steer": steer, "l": l,
+            "e_lat": e_lat, "e_heading": e_heading, "vy": rows[kernels.OBS_VY],
+            "r": rows[kernels.OBS_R], "off_road": platoon.off_road, **columns}, platoon.rows)
+        platoon.l = l
         # First-order hold: the steering ramps over the step with the slope of the last two
         # commands (clipped at the end of the step to the steering limit).
-        if self.previous is None:
-            ramp = 0.0
-        else:
-            end = np.minimum(np.maximum(2.0 * steer - self.previous, -p.max_steer), p.max_steer)
-            ramp = (end - steer) / dt
         self.previous = steer
         new = vehicle.step(state, steer, vx, dt, p, ramp)
         self._check(new, e_heading, vx, ramp, t)
         platoon.state = new
-        xf, yf = vehicle.front_bumper(platoon.state, p)
-        return xf, yf, vehicle.sumo_angle(platoon.state[:, vehicle.PSI])
+        return kernels.poses(new, p.cg_to_front_bumper)
 
     def _check(self, state: np.ndarray, e_heading: np.ndarray, vx: np.ndarray, ramp,
                t: float) -> None:
         """End the run (:class:`Diverged`) if the new state is not finite, a vehicle has
         turned around (|e_heading| > pi/2) or yaws beyond
         :data:`LATERAL_ACCELERATION_LIMIT`, or the steering has chattered beyond
-        :data:`STEER_RATE_LIMIT` for :data:`CHATTER_STEPS` steps. One vectorised test per
-        step; the reason is worked out only when it fails."""
+        :data:`STEER_RATE_LIMIT` for :data:`CHATTER_STEPS` steps. One kernel call per
+        step (:func:`latcosim.kernels.divergence`); the reason is worked out only when it
+        fails."""
         if not len(vx):
             return
-        r = state[:, vehicle.R]
-        if not (np.isfinite(state.sum()) and np.abs(e_heading).max() <= HALF_PI
-                and (np.abs(r) * np.maximum(vx, 3.0)).max() <= LATERAL_ACCELERATION_LIMIT):
+        ramp = np.broadcast_to(np.asarray(ramp, dtype=float), vx.shape)
+        sound, fast = kernels.divergence(state, e_heading, vx, ramp, HALF_PI,
+                                         LATERAL_ACCELERATION_LIMIT, STEER_RATE_LIMIT)
+        if not sound:
+            r = state[:, vehicle.R]
             finite = np.isfinite(state).all(axis=1)
             lateral = np.abs(r) * np.maximum(vx, 3.0)
             if not finite.all():
@@ -233,7 +228,7 @@ class Group:
                           f"acceleration of {lateral[k]:.0f} m/s^2, over 3 g, beyond what "
                           "tyres can give")
             self._diverged(k, t, reason)
-        if np.ndim(ramp) and len(ramp) and np.abs(ramp).max() > STEER_RATE_LIMIT:
+        if fast:
             self.chatter += 1
             if self.chatter >= CHATTER_STEPS:
                 k = int(np.argmax(np.abs(ramp)))

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from latcosim import kernels
+
 
 class History:
     """Ring buffers of named float channels.
@@ -63,27 +65,24 @@ class History:
 
     def append(self, mask: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Append one sample to the rows selected by ``mask`` (values: arrays over all rows)."""
-        sample = np.array([values[name] for name in self.channels], dtype=float).T
-        if mask.all():
-            if self._fewest == self._most:
-                self.values[self._most % self.capacity] = sample
-            else:
-                self.values[self.count % self.capacity, self._rows] = sample
-            self.count += 1
-            self._newest = sample
-            self._fewest += 1
-            self._most += 1
-            self._bounds = None
-            return
-        rows = np.flatnonzero(mask)
-        if len(rows) == 0:
-            return
-        sample = sample[rows]
-        self.values[self.count[rows] % self.capacity, rows] = sample
-        self.count[rows] += 1
-        self._newest = self._newest.copy()
-        self._newest[rows] = sample
-        self._counted()
+        sample = np.empty((self.rows, len(self.channels)))
+        for name, k in self.channels.items():
+            sample[:, k] = values[name]
+        self.append_rows(np.asarray(mask, dtype=bool), sample)
+
+    def append_rows(self, mask: np.ndarray, sample: np.ndarray) -> None:
+        """Append ``sample`` (rows x channels) to the rows selected by ``mask``
+        (:func:`latcosim.kernels.append_rows`)."""
+        self.counted(*kernels.append_rows(self.values, self.count, self._newest, mask, sample))
+
+    def counted(self, fewest: int, most: int) -> None:
+        """After a kernel appended samples: the fewest and most samples of any row."""
+        self._fewest, self._most, self._bounds = int(fewest), int(most), None
+
+    @property
+    def newest(self) -> np.ndarray:
+        """The latest sample of each row (rows x channels; the kernels update it)."""
+        return self._newest
 
     def remove_row(self, row: int) -> None:
         """Drop one row (a follower that left, or whose predecessor left)."""

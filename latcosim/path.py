@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from latcosim import kernels
 from latcosim.exceptions import LatcosimError
 from latcosim.geometry import (
     Curve,
     crosses_itself,
     polyline_length,
-    project_on_segments,
     smooth_curve,
 )
 
@@ -110,9 +110,9 @@ class DesiredPath:
         self._back = int(np.ceil(window / self.spacing))
         self._offsets = np.arange(2 * self._back + 1)
         self._segments, self._samples_table = self._tables()
-        # Every search window as a view: [:, k] is the window that starts at sample k.
-        self._windows = np.lib.stride_tricks.sliding_window_view(
-            self._segments, len(self._offsets), axis=1)
+        # The kernels' scalars: spacing, back, width, samples, closed, turn, length.
+        self._meta = np.array([self.spacing, self._back, len(self._offsets), n,
+                               1.0 if closed else 0.0, self.turn, self.length])
 
     def _tables(self):
         """Lookup tables of the samples, so that a projection or an interpolation gathers
@@ -152,25 +152,10 @@ class DesiredPath:
     # -- sample lookup ---------------------------------------------------------------------
     def _interpolate(self, l: np.ndarray) -> np.ndarray:
         """Rows ``(x, y, heading, curvature)`` at arc lengths ``l`` (n,) [m], linearly
-        interpolated between samples: array (4, n)."""
-        u = l / self.spacing
-        i = np.floor(u).astype(int)
-        n = len(self.curve.l)
-        if self.closed:
-            lap, k = i // n, i % n
-        else:
-            i = np.minimum(np.maximum(i, 0), n - 2)
-            k = i
-        f = u - i
-        g = self._samples_table.take(k, axis=1)
-        if self.closed:
-            # Headings continue over laps: lap * turn on the sample and on the next one (one
-            # lap more for the next one of a lap's last sample).
-            g[2:7:4] += lap * self.turn
-            if k.max() == n - 1:
-                g[6] = self._samples_table[6].take(k) + (lap + g[8]) * self.turn
-        a0 = g[:4]
-        return a0 + f * (g[4:8] - a0)
+        interpolated between samples: array (4, n) (:func:`latcosim.kernels.interpolate_path`;
+        headings continue over the laps of a circuit)."""
+        return kernels.interpolate_path(np.ascontiguousarray(l, dtype=float),
+                                        self._samples_table, self._meta)
 
     def at(self, l) -> PathPoint:
         """Interpolated path quantities at arc lengths ``l`` [m]."""
@@ -201,18 +186,17 @@ class DesiredPath:
         l_hint : ndarray, shape (n,)
             Expected arc lengths (e.g. the previous step's) [m].
         """
-        start = np.floor(np.asarray(l_hint) / self.spacing).astype(int) - self._back
-        n = len(self.curve.l)
-        if self.closed:
-            first = start % n
-        else:
-            start = np.minimum(np.maximum(start, 0), max(n - len(self._offsets) - 1, 0))
-            first = start
-        x0, y0, sx, sy, seg2 = self._windows[:, first]
-        proj = project_on_segments(px, py, x0, y0, sx, sy, seg2)
-        l = (start + proj.index + proj.fraction) * self.spacing
-        point = self._interpolate(l if self.closed else np.clip(l, 0.0, self.length))
-        return Tracking(l=l, e_lat=proj.offset, heading=point[2], curvature=point[3])
+        px, py, hint = (np.ascontiguousarray(a, dtype=float) for a in (px, py, l_hint))
+        l, e_lat, heading, curvature = kernels.project_path(px, py, hint, self._segments,
+                                                            self._samples_table, self._meta)
+        return Tracking(l=l, e_lat=e_lat, heading=heading, curvature=curvature)
+
+    def track(self, state: np.ndarray, vx: np.ndarray, l_hint: np.ndarray) -> np.ndarray:
+        """Project the C.G.s of ``state`` (n x 5: X, Y, psi, vy, r) around ``l_hint`` and
+        work out the errors and their rates at speeds ``vx`` [m/s]: the packed observation
+        of :func:`latcosim.kernels.track` (rows ``kernels.OBS_*``)."""
+        return kernels.track(state, vx, l_hint, self._segments, self._samples_table,
+                             self._meta)
 
     def to_frame(self) -> pd.DataFrame:
         """The path as a table: ``l`` [m], ``x`` [m], ``y`` [m], ``heading`` [rad], ``curvature``

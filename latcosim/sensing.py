@@ -12,9 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from latcosim.geometry import project_on_windows
+from latcosim import kernels
 from latcosim.history import History
-from latcosim.path import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -63,7 +62,9 @@ class RecordedPaths:
         self.pointer = np.zeros(followers, dtype=np.int64)
         self._back = 20
         self._width = 120
-        self._ends = np.array([-self.span, self.span])
+        self.local = True
+        """Search from the pointer towards the closest segment (False: every segment of the
+        window, the reference the tests compare with)."""
 
     def seed_straight(self, x, y, psi, length: float, follower_distance: np.ndarray) -> None:
         """Fill each path with the straight line of ``length`` [m] ending at the predecessor's
@@ -80,19 +81,14 @@ class RecordedPaths:
 
     def record(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
                visible: np.ndarray | None = None) -> None:
-        """Record the predecessors' sensed poses (arrays over followers), where ``visible``."""
+        """Record the predecessors' sensed poses (arrays over followers), where ``visible``
+        (:func:`latcosim.kernels.record_poses`)."""
         h = self.history
-        dx, dy = x - h.last("x"), y - h.last("y")
-        moved = np.hypot(dx, dy)
-        mask = moved >= self.min_spacing
-        s = h.last("s") + moved
-        if not h.filled:
-            empty = h.count == 0
-            mask |= empty
-            s = np.where(empty, 0.0, s)
-        if visible is not None:
-            mask &= visible
-        h.append(mask, {"x": x, "y": y, "psi": psi, "s": s})
+        if visible is None:
+            visible = np.ones(h.rows, bool)
+        x, y, psi = (np.ascontiguousarray(a, dtype=float) for a in (x, y, psi))
+        h.counted(*kernels.record_poses(h.values, h.count, h.newest, x, y, psi, visible,
+                                        self.min_spacing))
 
     def relink(self, remove: int, relocate: int | None) -> None:
         """Drop row ``remove``; row ``relocate`` now serves a follower farther back, so its
@@ -104,48 +100,25 @@ class RecordedPaths:
         if relocate is not None:
             self._relocate.add(relocate)
 
-    def project(self, px: np.ndarray, py: np.ndarray, psi: np.ndarray) -> ReferenceTracking:
-        """Project the followers' C.G. positions ``(px, py)`` on their recorded paths."""
+    def locate(self, px: np.ndarray, py: np.ndarray) -> None:
+        """Find the pointers of rows marked by :meth:`relink` among all their samples."""
         h = self.history
         for row in getattr(self, "_relocate", ()):
             samples, stored = h.stored(row)
             d2 = (stored[:, 0] - px[row]) ** 2 + (stored[:, 1] - py[row]) ** 2
             self.pointer[row] = samples[int(np.argmin(d2))]
         self._relocate = set()
-        samples = h.window(self.pointer - self._back, self._width)
-        window = h.take_all(samples)  # (rows, width, (x, y, psi, s))
-        proj = project_on_windows(px, py, window[:, :, 0], window[:, :, 1])
-        rows = h.row_numbers
-        i1 = np.minimum(proj.index + 1, self._width - 1)
-        k0, k1 = samples[rows, proj.index], samples[rows, i1]
-        # psi and s at the closest point.
-        first = window[rows, proj.index, 2:]
-        psi_ref, s_ref = (first + proj.fraction[:, None] * (window[rows, i1, 2:] - first)).T
-        self.pointer = k0
-        # d theta_ref / ds by a central difference over span samples each way.
-        ends = h.take_all(h.clip(k0[:, None] + self._ends))
-        ds = ends[:, 1, 3] - ends[:, 0, 3]
-        ahead = ds > 0
-        curvature = np.where(ahead, (ends[:, 1, 2] - ends[:, 0, 2]) / np.where(ahead, ds, 1), 0)
-        e_lat = proj.offset
-        # Past the newest sample (the predecessor unseen for a while), the recorded path goes
-        # on straight along the last recorded yaw.
-        newest = h.count - 1
-        past = k1 == newest
-        if past.any():
-            past &= (k0 == k1) | (proj.fraction >= 1.0 - 1e-12)
-            last = h.take_all(newest[:, None])[:, 0]
-            x, y, yaw, s_last = last[:, 0], last[:, 1], last[:, 2], last[:, 3]
-            dx, dy = px - x, py - y
-            along = dx * np.cos(yaw) + dy * np.sin(yaw)
-            past &= along > 0.0
-            e_lat = np.where(past, -dx * np.sin(yaw) + dy * np.cos(yaw), e_lat)
-            s_ref = np.where(past, s_last + along, s_ref)
-            psi_ref = np.where(past, yaw, psi_ref)
-            curvature = np.where(past, 0.0, curvature)
-        return ReferenceTracking(
-            s=s_ref,
-            e_lat=e_lat,
-            e_heading=wrap_angle(psi - psi_ref),
-            curvature=curvature,
-        )
+
+    def project_rows(self, px: np.ndarray, py: np.ndarray, psi: np.ndarray) -> np.ndarray:
+        """:meth:`project` as the rows ``(s, e_lat, e_heading, curvature)`` (4, followers)
+        (:func:`latcosim.kernels.project_recorded`: O(1) per follower, from its pointer)."""
+        self.locate(px, py)
+        px, py, psi = (np.ascontiguousarray(a, dtype=float) for a in (px, py, psi))
+        h = self.history
+        return kernels.project_recorded(h.values, h.count, self.pointer, px, py, psi,
+                                        self._back, self._width, self.span, self.local)
+
+    def project(self, px: np.ndarray, py: np.ndarray, psi: np.ndarray) -> ReferenceTracking:
+        """Project the followers' C.G. positions ``(px, py)`` on their recorded paths."""
+        s, e_lat, e_heading, curvature = self.project_rows(px, py, psi)
+        return ReferenceTracking(s=s, e_lat=e_lat, e_heading=e_heading, curvature=curvature)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from latcosim import kernels
 from latcosim import tyres as tyre_models
 from latcosim.ranges import check_range
 
@@ -264,39 +265,9 @@ def step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float, p: Bic
     start_state = state
     slowest = float(vx.min()) if len(vx) else MIN_DYNAMIC_SPEED
     n = _substeps(slowest, dt, p)
-    h = dt / n
-    a, b, cf, cr, m, iz, whole, half, sixth, two, v_min = _constants(p, h)
-    v = np.maximum(vx, v_min)
-    s = state.T  # rows X, Y, psi, vy, r
-    k = np.empty((4, 5, len(vx)))  # the four stages' derivatives
-    stage = np.empty((4, 3, len(vx)))  # the four stages' psi, vy, r
-    to_middle, to_end = steer_rate * half, steer_rate * whole
-    for j in range(n):
-        start = delta + steer_rate * (j * h) if j else delta
-        middle = start + to_middle
-        end = start + to_end
-        steering = ((start, np.cos(start)), (middle, np.cos(middle)))
-        steering += (steering[1], (end, np.cos(end)))
-        # psi, vy, r do not depend on X, Y: their four stages first, then X, Y at once.
-        stage[0] = s[PSI:]
-        for i, (d, cos_d) in enumerate(steering):
-            if i:
-                # Stage i: from the start along stage i-1's derivative.
-                np.add(s[PSI:], (whole if i == 3 else half) * k[i - 1, PSI:], out=stage[i])
-            vy, r = stage[i, 1], stage[i, 2]
-            # Tyre forces [N]: front Cf (delta - (vy + a r)/vx) cos(delta), rear Cr (vy - b r)/vx
-            # (the rear force is minus this).
-            front = cf * (d - (vy + a * r) / v) * cos_d
-            rear = cr * ((vy - b * r) / v)
-            k[i, PSI] = r
-            np.subtract((front - rear) / m, vx * r, out=k[i, VY])
-            np.divide(a * front + b * rear, iz, out=k[i, R])
-        psi, vy = stage[:, 0], stage[:, 1]
-        cos, sin = np.cos(psi), np.sin(psi)
-        k[:, X] = vx * cos - vy * sin
-        k[:, Y] = vx * sin + vy * cos
-        s = s + sixth * (k[0] + two * k[1] + two * k[2] + k[3])
-    state = s.T
+    rate = np.broadcast_to(np.asarray(steer_rate, dtype=float), vx.shape)
+    state = kernels.bicycle_step(state, np.asarray(delta, dtype=float), rate, vx, n, dt / n,
+                                 MIN_DYNAMIC_SPEED, vehicle_row(p))
     if slowest < FULL_DYNAMIC_SPEED:
         slow = vx < FULL_DYNAMIC_SPEED
         rate = np.broadcast_to(steer_rate, delta.shape)[slow]
@@ -334,19 +305,16 @@ def general_step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float
     return out
 
 
-_cached: tuple = (None, None, None)
+_cached: tuple = (None, None)
 
 
-def _constants(p: BicycleParameters, h: float) -> tuple:
-    """``a, b, Cf, Cr, m, Iz, h, h/2, h/6, 2, MIN_DYNAMIC_SPEED`` for sub-steps of ``h`` [s], as
-    0-d arrays: numpy combines an array with a 0-d array faster than with a Python float,
-    and to the same result. The last parameters' constants are kept."""
+def vehicle_row(p: BicycleParameters) -> np.ndarray:
+    """``a, b, Cf, Cr, m, Iz`` of ``p`` as the kernels take them (the last one is kept)."""
     global _cached
-    if _cached[0] is not p or _cached[1] != h:
-        values = (p.cg_to_front_axle, p.cg_to_rear_axle, p.cornering_front, p.cornering_rear,
-                  p.mass, p.yaw_inertia, h, 0.5 * h, h / 6.0, 2.0, MIN_DYNAMIC_SPEED)
-        _cached = (p, h, tuple(np.array(value) for value in values))
-    return _cached[2]
+    if _cached[0] is not p:
+        _cached = (p, np.array([p.cg_to_front_axle, p.cg_to_rear_axle, p.cornering_front,
+                                p.cornering_rear, p.mass, p.yaw_inertia]))
+    return _cached[1]
 
 
 def _kinematic_step(state, delta, steer_rate, vx, dt: float, p: BicycleParameters):

@@ -1,0 +1,643 @@
+"""Compiled kernels of the per-step lateral work (numba ``@njit(cache=True)``).
+
+Each kernel is a loop over the vehicles of a group that does in one call what a chain of
+numpy operations on small arrays did before (each of those costs about 1.5 us however few
+vehicles there are, so a step of 12 vehicles was ~270 such calls): projection on the desired
+path, the error rates, the control laws' per-step work (V2V and recorded-path look-ups), the
+RK4 step of the bicycle model, the divergence checks. The arithmetic is written in the
+same order as the numpy code it replaced (kept as the reference in the unit tests), so the
+results agree to the last bit or within 1e-12.
+
+Compiled once per machine: ``cache=True`` keeps the machine code next to this file
+(``__pycache__``); :func:`compile_seconds` reports what the first import of a fresh cache
+costs (see ``latcosim bench``). Units as in the modules that call them: positions [m], angles
+[rad], speeds [m/s], arc lengths [m].
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+TWO_PI = 2.0 * math.pi
+
+# ---------------------------------------------------------------------------------------
+# Scalar helpers (numpy's semantics, so results stay the same as the numpy code's).
+
+
+@njit(cache=True, inline="always")
+def _mod(a, b):
+    """``np.mod(a, b)`` for floats (the sign of ``b``), as numpy computes it."""
+    m = np.fmod(a, b)
+    if m != 0.0:
+        if (b < 0.0) != (m < 0.0):
+            m += b
+    else:
+        m = math.copysign(0.0, b)
+    return m
+
+
+@njit(cache=True, inline="always")
+def wrap(angle):
+    """An angle [rad] wrapped to (-pi, pi] (:func:`latcosim.path.wrap_angle`)."""
+    return math.pi - _mod(math.pi - angle, TWO_PI)
+
+
+@njit(cache=True, inline="always")
+def _floor_div(i, n):
+    """Python's ``i // n`` and ``i % n`` for ints (``n > 0``)."""
+    q = i // n
+    return q, i - q * n
+
+
+# ---------------------------------------------------------------------------------------
+# The desired path (:class:`latcosim.path.DesiredPath`). ``meta``: spacing [m], back
+# (samples searched behind the hint), width (segments searched), n (samples of a lap or of
+# the path), closed (1.0 / 0.0), turn (heading gain of a lap [rad]), length [m].
+
+
+@njit(cache=True)
+def _interpolate_one(l, samples, meta):
+    """``(x, y, heading, curvature)`` at arc length ``l`` [m], linear between samples."""
+    spacing, n, closed, turn = meta[0], int(meta[3]), meta[4] != 0.0, meta[5]
+    u = l / spacing
+    i = math.floor(u)
+    lap = 0
+    if closed:
+        lap, k = _floor_div(i, n)
+    else:
+        i = min(max(i, 0), n - 2)
+        k = i
+    f = u - i
+    x0, y0, h0, c0 = samples[0, k], samples[1, k], samples[2, k], samples[3, k]
+    x1, y1, h1, c1 = samples[4, k], samples[5, k], samples[6, k], samples[7, k]
+    if closed:
+        h0 = h0 + lap * turn
+        h1 = h1 + (lap + samples[8, k]) * turn
+    return (x0 + f * (x1 - x0), y0 + f * (y1 - y0), h0 + f * (h1 - h0),
+            c0 + f * (c1 - c0))
+
+
+@njit(cache=True)
+def interpolate_path(l, samples, meta):
+    """Rows ``(x, y, heading, curvature)`` at arc lengths ``l`` (n,): array (4, n)."""
+    out = np.empty((4, l.size))
+    for j in range(l.size):
+        out[0, j], out[1, j], out[2, j], out[3, j] = _interpolate_one(l[j], samples, meta)
+    return out
+
+
+@njit(cache=True)
+def _project_one(px, py, hint, segments, meta):
+    """Closest point of ``(px, py)`` on the segments searched around ``hint``: its arc
+    length [m] and signed offset [m] (left positive)."""
+    spacing, back, width, n = meta[0], int(meta[1]), int(meta[2]), int(meta[3])
+    closed = meta[4] != 0.0
+    start = math.floor(hint / spacing) - back
+    if closed:
+        first = _floor_div(start, n)[1]
+    else:
+        start = min(max(start, 0), max(n - width - 1, 0))
+        first = start
+    best, best_d2, best_t, best_rx, best_ry = 0, math.inf, 0.0, 0.0, 0.0
+    for j in range(width):
+        k = first + j
+        rx, ry = px - segments[0, k], py - segments[1, k]
+        sx, sy = segments[2, k], segments[3, k]
+        t = (rx * sx + ry * sy) / segments[4, k]
+        t = min(max(t, 0.0), 1.0)
+        dx, dy = rx - t * sx, ry - t * sy
+        d2 = dx * dx + dy * dy
+        if d2 < best_d2:
+            best, best_d2, best_t, best_rx, best_ry = j, d2, t, rx, ry
+    k = first + best
+    cross = segments[2, k] * best_ry - segments[3, k] * best_rx
+    distance = math.sqrt(best_d2)
+    offset = distance if cross >= 0.0 else -distance
+    return (start + best + best_t) * spacing, offset
+
+
+@njit(cache=True)
+def project_path(px, py, hint, segments, samples, meta):
+    """:meth:`latcosim.path.DesiredPath.project`: rows ``(l, e_lat, heading, curvature)``
+    of each point, array (4, n)."""
+    out = np.empty((4, px.size))
+    closed, length = meta[4] != 0.0, meta[6]
+    for j in range(px.size):
+        l, e_lat = _project_one(px[j], py[j], hint[j], segments, meta)
+        at = l if closed else min(max(l, 0.0), length)
+        _, _, heading, curvature = _interpolate_one(at, samples, meta)
+        out[0, j], out[1, j], out[2, j], out[3, j] = l, e_lat, heading, curvature
+    return out
+
+
+# Rows of the packed observation (:func:`track`, :class:`controllers.base.Observation`).
+OBS_X, OBS_Y, OBS_PSI, OBS_VX, OBS_VY, OBS_R, OBS_L, OBS_E_LAT, OBS_E_HEADING = range(9)
+OBS_E_LAT_RATE, OBS_E_HEADING_RATE, OBS_L_RATE, OBS_CURVATURE, OBS_HEADING = range(9, 14)
+OBS_ROWS = 14
+
+
+@njit(cache=True, inline="always")
+def _rates(e_lat, e_heading, curvature, vx, vy, r):
+    """:func:`latcosim.tracking.error_rates` of one vehicle: ``(d e_lat/dt, d e_heading/dt,
+    dl/dt)``."""
+    cos, sin = math.cos(e_heading), math.sin(e_heading)
+    l_rate = (vx * cos - vy * sin) / (1.0 - curvature * e_lat)
+    return vx * sin + vy * cos, r - curvature * l_rate, l_rate
+
+
+@njit(cache=True)
+def error_rates(e_lat, e_heading, curvature, vx, vy, r):
+    """Rows ``(d e_lat/dt, d e_heading/dt, dl/dt)`` (3, n) of
+    :func:`latcosim.tracking.error_rates`."""
+    out = np.empty((3, e_lat.size))
+    for j in range(e_lat.size):
+        out[0, j], out[1, j], out[2, j] = _rates(e_lat[j], e_heading[j], curvature[j], vx[j],
+                                                 vy[j], r[j])
+    return out
+
+
+@njit(cache=True)
+def track(state, vx, hint, segments, samples, meta):
+    """Step 2 of the loop for a group: the C.G.s (rows of ``state``: X, Y, psi, vy, r)
+    projected on the desired path around ``hint``, the errors and their rates, packed as
+    the rows ``OBS_*`` of an (:data:`OBS_ROWS`, n) array."""
+    n = vx.size
+    out = np.empty((OBS_ROWS, n))
+    closed, length = meta[4] != 0.0, meta[6]
+    for j in range(n):
+        x, y, psi, vy, r = state[j, 0], state[j, 1], state[j, 2], state[j, 3], state[j, 4]
+        l, e_lat = _project_one(x, y, hint[j], segments, meta)
+        at = l if closed else min(max(l, 0.0), length)
+        _, _, heading, curvature = _interpolate_one(at, samples, meta)
+        e_heading = wrap(psi - heading)
+        e_lat_rate, e_heading_rate, l_rate = _rates(e_lat, e_heading, curvature, vx[j], vy, r)
+        out[OBS_X, j], out[OBS_Y, j], out[OBS_PSI, j] = x, y, psi
+        out[OBS_VX, j], out[OBS_VY, j], out[OBS_R, j] = vx[j], vy, r
+        out[OBS_L, j], out[OBS_E_LAT, j], out[OBS_E_HEADING, j] = l, e_lat, e_heading
+        out[OBS_E_LAT_RATE, j], out[OBS_E_HEADING_RATE, j] = e_lat_rate, e_heading_rate
+        out[OBS_L_RATE, j], out[OBS_CURVATURE, j], out[OBS_HEADING, j] = l_rate, curvature, \
+            heading
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# Control laws' shared parts. ``gains``: k_p[0], k_p[1], k_d[0], k_d[1], then k_lp[0..w),
+# k_ld[0..w); ``vehicle``: a, b, Cf, Cr, m, Iz.
+
+
+@njit(cache=True, inline="always")
+def _feedback(gains, e_lat, e_heading, e_lat_rate, e_heading_rate):
+    """``-K_P e - K_D e_dot`` (:func:`controllers.base.feedback`)."""
+    total = gains[0] * e_lat + gains[1] * e_heading
+    if gains[2] != 0.0:
+        total = total + gains[2] * e_lat_rate
+    if gains[3] != 0.0:
+        total = total + gains[3] * e_heading_rate
+    return -total
+
+
+@njit(cache=True, inline="always")
+def _k_ff(vehicle, vx, k_theta):
+    """:func:`controllers.gains.feedforward_gain` [m] at speed ``vx``."""
+    a, b, cf, cr, m = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4]
+    return a + b + m * (vx * vx) / (a + b) * (b / cf - a / cr + a / cr * k_theta) - b * k_theta
+
+
+@njit(cache=True)
+def feedforward_gains(vehicle, vx, k_theta, k_ff):
+    """k_ff [m] per vehicle: ``k_ff`` if it is finite, else from the speed."""
+    out = np.empty(vx.size)
+    for j in range(vx.size):
+        out[j] = k_ff if math.isfinite(k_ff) else _k_ff(vehicle, vx[j], k_theta)
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# Ring buffers (:class:`latcosim.history.History`): ``values`` (capacity, rows, channels),
+# sample k of a row in slot k % capacity; ``count`` samples so far per row.
+
+
+@njit(cache=True)
+def append_rows(values, count, newest, mask, sample):
+    """Append ``sample[row]`` to the rows where ``mask``; returns the fewest and most
+    samples of any row."""
+    capacity = values.shape[0]
+    rows = count.size
+    for row in range(rows):
+        if mask[row]:
+            slot = count[row] % capacity
+            for c in range(values.shape[2]):
+                values[slot, row, c] = sample[row, c]
+                newest[row, c] = sample[row, c]
+            count[row] += 1
+    fewest = count[0] if rows else 0
+    most = fewest
+    for row in range(rows):
+        fewest = min(fewest, count[row])
+        most = max(most, count[row])
+    return fewest, most
+
+
+@njit(cache=True, inline="always")
+def _clip_sample(k, count, capacity):
+    """Sample number ``k`` clipped to a row's stored ones."""
+    oldest = max(count - capacity, 0)
+    newest = max(count - 1, 0)
+    return min(max(k, oldest), newest)
+
+
+@njit(cache=True)
+def receive_messages(values, count, pointer, l, width):
+    """:meth:`latcosim.v2v.MessageBuffers.receive`: the messages bracketing each row's arc
+    length ``l`` [m] among ``width`` from two before its pointer, interpolated (rows x
+    channels, channel 0 is the sender's ``l``), and whether a pair brackets ``l``. Moves
+    the pointers as the numpy code did (one scan, stopped at the first message past ``l``:
+    O(1) per row while the pointer follows)."""
+    capacity, channels = values.shape[0], values.shape[2]
+    rows = count.size
+    mixed = np.zeros((rows, channels))
+    valid = np.zeros(rows, np.bool_)
+    for row in range(rows):
+        c = count[row]
+        start = pointer[row] - 2
+        # at: the messages at or before l in the window (their l is sorted).
+        at = 0
+        while at < width:
+            k = _clip_sample(start + at, c, capacity)
+            if values[k % capacity, row, 0] <= l[row]:
+                at += 1
+            else:
+                break
+        below = at - 1
+        i0 = min(max(below, 0), width - 2)
+        k0 = _clip_sample(start + i0, c, capacity)
+        k1 = _clip_sample(start + i0 + 1, c, capacity)
+        s0, s1 = k0 % capacity, k1 % capacity
+        l0, l1 = values[s0, row, 0], values[s1, row, 0]
+        ok = below >= 0 and l0 <= l[row] and l[row] <= l1 and l1 > l0
+        if ok:
+            f = (l[row] - l0) / (l1 - l0)
+            for ch in range(channels):
+                first = values[s0, row, ch]
+                mixed[row, ch] = first + f * (values[s1, row, ch] - first)
+            pointer[row] = k0
+        else:
+            last = _clip_sample(start + width - 1, c, capacity)
+            if l[row] > values[last % capacity, row, 0]:
+                pointer[row] = last - 2
+        valid[row] = ok
+    return mixed, valid
+
+
+@njit(cache=True)
+def lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, count, pointer,
+              buffer_width):
+    """The LFP law of a group (:class:`controllers.learn_from_predecessor.
+    LearnFromPredecessor`) on the packed observation ``obs``: steering [rad], ``u_l``
+    [rad], ``v2v_valid``, and the followers' outgoing messages (rows x (l, y.., dy.., u_l))
+    of the senders. Receives from the ring buffers first (moving the pointers)."""
+    n = obs.shape[1]
+    u_l = np.empty(n)
+    for j in range(n):
+        u_l[j] = (k_ff if math.isfinite(k_ff) else _k_ff(vehicle, obs[OBS_VX, j], gains[1])) \
+            * obs[OBS_CURVATURE, j]
+    valid = np.ones(n, np.bool_)
+    rows = followers.size
+    outgoing = np.empty((rows, 2 * width + 2))
+    if rows:
+        query = np.empty(rows)
+        for row in range(rows):
+            query[row] = obs[OBS_L, followers[row]]
+        msg, ok = receive_messages(values, count, pointer, query, buffer_width)
+        for row in range(rows):
+            learned = msg[row, 1 + 2 * width]
+            for k in range(width):
+                learned = learned + (gains[4 + k] * msg[row, 1 + k]
+                                     + gains[4 + width + k] * msg[row, 1 + width + k])
+            f = followers[row]
+            if ok[row]:
+                u_l[f] = learned
+            valid[f] = ok[row]
+        for row in range(rows):
+            s = senders[row]
+            l_rate = obs[OBS_L_RATE, s]
+            if not abs(l_rate) > 1e-6:
+                l_rate = math.inf
+            outgoing[row, 0] = obs[OBS_L, s]
+            for k in range(width):
+                y = obs[OBS_E_LAT, s] if k == 0 else obs[OBS_E_HEADING, s]
+                rate = obs[OBS_E_LAT_RATE, s] if k == 0 else obs[OBS_E_HEADING_RATE, s]
+                outgoing[row, 1 + k] = y
+                outgoing[row, 1 + width + k] = rate / l_rate
+            outgoing[row, 1 + 2 * width] = u_l[s]
+    steer = np.empty(n)
+    for j in range(n):
+        steer[j] = _feedback(gains, obs[OBS_E_LAT, j], obs[OBS_E_HEADING, j],
+                             obs[OBS_E_LAT_RATE, j], obs[OBS_E_HEADING_RATE, j]) + u_l[j]
+    return steer, u_l, valid, outgoing
+
+
+@njit(cache=True)
+def send_messages(values, count, newest, sample, min_spacing, delivered):
+    """:meth:`latcosim.v2v.MessageBuffers.send` of packed messages ``sample`` (rows x (l,
+    channels...)): kept on the rows ``delivered`` where the sender's ``l`` advanced by
+    ``min_spacing`` [m] (or the row is empty). Returns the fewest and most samples."""
+    mask = np.empty(count.size, np.bool_)
+    for row in range(count.size):
+        mask[row] = delivered[row] and (sample[row, 0] >= newest[row, 0] + min_spacing
+                                        or count[row] == 0)
+    return append_rows(values, count, newest, mask, sample)
+
+
+@njit(cache=True)
+def record_poses(values, count, newest, x, y, psi, visible, min_spacing):
+    """:meth:`latcosim.sensing.RecordedPaths.record`: append the sensed poses where the
+    predecessor moved ``min_spacing`` [m] since the last recorded one (or the row is empty)
+    and is ``visible``; channels x, y, psi, s. Returns the fewest and most samples."""
+    rows = count.size
+    mask = np.empty(rows, np.bool_)
+    sample = np.empty((rows, 4))
+    for row in range(rows):
+        moved = math.hypot(x[row] - newest[row, 0], y[row] - newest[row, 1])
+        s = newest[row, 3] + moved
+        empty = count[row] == 0
+        mask[row] = (moved >= min_spacing or empty) and visible[row]
+        sample[row, 0], sample[row, 1], sample[row, 2] = x[row], y[row], psi[row]
+        sample[row, 3] = 0.0 if empty else s
+    return append_rows(values, count, newest, mask, sample)
+
+
+@njit(cache=True, inline="always")
+def _segment_d2(values, row, k0, k1, capacity, px, py):
+    """Squared distance of ``(px, py)`` from the segment between samples ``k0, k1`` of a
+    row, and the fraction along it."""
+    s0, s1 = k0 % capacity, k1 % capacity
+    x0, y0 = values[s0, row, 0], values[s0, row, 1]
+    sx, sy = values[s1, row, 0] - x0, values[s1, row, 1] - y0
+    seg2 = sx * sx + sy * sy
+    if not seg2 > 0.0:
+        seg2 = 1.0
+    rx, ry = px - x0, py - y0
+    t = (rx * sx + ry * sy) / seg2
+    t = min(max(t, 0.0), 1.0)
+    dx, dy = rx - t * sx, ry - t * sy
+    return dx * dx + dy * dy, t, sx * ry - sy * rx
+
+
+LOCAL_REACH = 8
+"""Segments the recorded-path search looks past a local minimum of the distance before it
+stops (:func:`project_recorded`)."""
+
+
+@njit(cache=True)
+def project_recorded(values, count, pointer, px, py, psi, back, width, span, local):
+    """:meth:`latcosim.sensing.RecordedPaths.project`: rows ``(s, e_lat, e_heading,
+    curvature)`` (4, rows) of the followers' C.G.s on their recorded paths; moves the
+    pointers. The search covers the ``width`` samples from ``back`` before the pointer;
+    ``local`` walks from the pointer's segment towards smaller distances and stops once
+    :data:`LOCAL_REACH` segments either way are no closer (a few segments a step instead of
+    ``width - 1``; ``local`` false scans them all, the reference)."""
+    capacity = values.shape[0]
+    rows = count.size
+    out = np.empty((4, rows))
+    for row in range(rows):
+        c = count[row]
+        start = pointer[row] - back
+        x, y = px[row], py[row]
+        if local:
+            # The pointer's own segment, where the window starts back samples before it.
+            best = min(back, width - 2)
+            k = _clip_sample(start + best, c, capacity)
+            best_d2, best_t, best_cross = _segment_d2(
+                values, row, k, _clip_sample(start + best + 1, c, capacity), capacity, x, y)
+            moved = True
+            while moved:
+                moved = False
+                for direction in (1, -1):
+                    for step in range(1, LOCAL_REACH + 1):
+                        j = best + direction * step
+                        if j < 0 or j > width - 2:
+                            break
+                        d2, t, cross = _segment_d2(
+                            values, row, _clip_sample(start + j, c, capacity),
+                            _clip_sample(start + j + 1, c, capacity), capacity, x, y)
+                        if d2 < best_d2 or (d2 == best_d2 and j < best):
+                            best, best_d2, best_t, best_cross = j, d2, t, cross
+                            moved = True
+                            break
+                    if moved:
+                        break
+        else:
+            best, best_d2, best_t, best_cross = 0, math.inf, 0.0, 0.0
+            for j in range(width - 1):
+                d2, t, cross = _segment_d2(
+                    values, row, _clip_sample(start + j, c, capacity),
+                    _clip_sample(start + j + 1, c, capacity), capacity, x, y)
+                if d2 < best_d2:
+                    best, best_d2, best_t, best_cross = j, d2, t, cross
+        k0 = _clip_sample(start + best, c, capacity)
+        k1 = _clip_sample(start + best + 1, c, capacity)
+        s0, s1 = k0 % capacity, k1 % capacity
+        distance = math.sqrt(best_d2)
+        e_lat = distance if best_cross >= 0.0 else -distance
+        psi0, sr0 = values[s0, row, 2], values[s0, row, 3]
+        psi_ref = psi0 + best_t * (values[s1, row, 2] - psi0)
+        s_ref = sr0 + best_t * (values[s1, row, 3] - sr0)
+        pointer[row] = k0
+        # d theta_ref / ds by a central difference over span samples each way.
+        e0 = _clip_sample(k0 - span, c, capacity) % capacity
+        e1 = _clip_sample(k0 + span, c, capacity) % capacity
+        ds = values[e1, row, 3] - values[e0, row, 3]
+        curvature = (values[e1, row, 2] - values[e0, row, 2]) / ds if ds > 0.0 else 0.0
+        # Past the newest sample the recorded path goes on straight along the last yaw.
+        newest = c - 1
+        if k1 == newest and (k0 == k1 or best_t >= 1.0 - 1e-12):
+            last = newest % capacity
+            lx, ly, yaw = values[last, row, 0], values[last, row, 1], values[last, row, 2]
+            dx, dy = x - lx, y - ly
+            along = dx * math.cos(yaw) + dy * math.sin(yaw)
+            if along > 0.0:
+                e_lat = -dx * math.sin(yaw) + dy * math.cos(yaw)
+                s_ref = values[last, row, 3] + along
+                psi_ref = yaw
+                curvature = 0.0
+        out[0, row], out[1, row] = s_ref, e_lat
+        out[2, row], out[3, row] = wrap(psi[row] - psi_ref), curvature
+    return out
+
+
+@njit(cache=True)
+def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference):
+    """The FF law's steering [rad] (:class:`controllers.feedback_feedforward.
+    FeedbackFeedforward`): leaders on the desired path (packed observation ``obs``),
+    followers on their recorded paths (``reference``: rows s, e_lat, e_heading, curvature
+    of :func:`project_recorded`)."""
+    n = obs.shape[1]
+    steer = np.empty(n)
+    for j in range(leaders.size):
+        i = leaders[j]
+        ff = k_ff if math.isfinite(k_ff) else _k_ff(vehicle, obs[OBS_VX, i], gains[1])
+        steer[i] = _feedback(gains, obs[OBS_E_LAT, i], obs[OBS_E_HEADING, i],
+                             obs[OBS_E_LAT_RATE, i], obs[OBS_E_HEADING_RATE, i]) \
+            + ff * obs[OBS_CURVATURE, i]
+    for row in range(followers.size):
+        i = followers[row]
+        e_lat, e_heading, curvature = reference[1, row], reference[2, row], reference[3, row]
+        e_lat_rate, e_heading_rate, _ = _rates(e_lat, e_heading, curvature, obs[OBS_VX, i],
+                                               obs[OBS_VY, i], obs[OBS_R, i])
+        ff = k_ff if math.isfinite(k_ff) else _k_ff(vehicle, obs[OBS_VX, i], gains[1])
+        steer[i] = _feedback(gains, e_lat, e_heading, e_lat_rate, e_heading_rate) \
+            + ff * curvature
+    return steer
+
+
+# ---------------------------------------------------------------------------------------
+# The dynamic bicycle with linear tyres (:func:`latcosim.vehicle.step`).
+
+
+@njit(cache=True)
+def bicycle_step(state, delta, steer_rate, vx, substeps, h, v_min, vehicle):
+    """RK4 in ``substeps`` sub-steps of ``h`` [s] of the paper's model for each vehicle
+    (rows of ``state``: X, Y, psi, vy, r), the steering ramping from ``delta`` at
+    ``steer_rate`` [rad/s]; the same arithmetic, in the same order, as
+    :func:`latcosim.vehicle.step`'s numpy code. Returns the new state (n, 5)."""
+    a, b, cf, cr, m, iz = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4], vehicle[5]
+    half, sixth = 0.5 * h, h / 6.0
+    out = np.empty((vx.size, 5))
+    kx = np.empty(4)
+    ky = np.empty(4)
+    kpsi = np.empty(4)
+    kvy = np.empty(4)
+    kr = np.empty(4)
+    spsi = np.empty(4)
+    svy = np.empty(4)
+    for j in range(vx.size):
+        x, y, psi, vy, r = state[j, 0], state[j, 1], state[j, 2], state[j, 3], state[j, 4]
+        u, rate = vx[j], steer_rate[j]
+        v = max(u, v_min)
+        to_middle, to_end = rate * half, rate * h
+        for step in range(substeps):
+            start = delta[j] + rate * (step * h) if step else delta[j]
+            middle = start + to_middle
+            end = start + to_end
+            for i in range(4):
+                if i == 0:
+                    p_i, vy_i, r_i = psi, vy, r
+                else:
+                    w = h if i == 3 else half
+                    p_i, vy_i, r_i = psi + w * kpsi[i - 1], vy + w * kvy[i - 1], \
+                        r + w * kr[i - 1]
+                d = start if i == 0 else (end if i == 3 else middle)
+                front = cf * (d - (vy_i + a * r_i) / v) * math.cos(d)
+                rear = cr * ((vy_i - b * r_i) / v)
+                kpsi[i] = r_i
+                kvy[i] = (front - rear) / m - u * r_i
+                kr[i] = (a * front + b * rear) / iz
+                spsi[i], svy[i] = p_i, vy_i
+            for i in range(4):
+                cos, sin = math.cos(spsi[i]), math.sin(spsi[i])
+                kx[i] = u * cos - svy[i] * sin
+                ky[i] = u * sin + svy[i] * cos
+            x = x + sixth * (kx[0] + 2.0 * kx[1] + 2.0 * kx[2] + kx[3])
+            y = y + sixth * (ky[0] + 2.0 * ky[1] + 2.0 * ky[2] + ky[3])
+            psi = psi + sixth * (kpsi[0] + 2.0 * kpsi[1] + 2.0 * kpsi[2] + kpsi[3])
+            vy = vy + sixth * (kvy[0] + 2.0 * kvy[1] + 2.0 * kvy[2] + kvy[3])
+            r = r + sixth * (kr[0] + 2.0 * kr[1] + 2.0 * kr[2] + kr[3])
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4] = x, y, psi, vy, r
+    return out
+
+
+@njit(cache=True)
+def steer_hold(command, previous, has_previous, max_steer, dt):
+    """Step 3-4's steering: the command clipped to ``max_steer`` [rad] and the first-order
+    hold's rate [rad/s] (from the last two commands, its end clipped too; zero without a
+    previous command)."""
+    n = command.size
+    steer = np.empty(n)
+    ramp = np.zeros(n)
+    for j in range(n):
+        steer[j] = min(max(command[j], -max_steer), max_steer)
+        if has_previous:
+            end = min(max(2.0 * steer[j] - previous[j], -max_steer), max_steer)
+            ramp[j] = (end - steer[j]) / dt
+    return steer, ramp
+
+
+@njit(cache=True)
+def poses(state, to_front):
+    """Rows ``(x, y, SUMO angle [deg])`` of the front bumpers ``to_front`` [m] ahead of the
+    C.G.s (:func:`latcosim.vehicle.front_bumper`, :func:`latcosim.vehicle.sumo_angle`)."""
+    n = state.shape[0]
+    out = np.empty((3, n))
+    for j in range(n):
+        psi = state[j, 2]
+        out[0, j] = state[j, 0] + to_front * math.cos(psi)
+        out[1, j] = state[j, 1] + to_front * math.sin(psi)
+        out[2, j] = _mod(90.0 - psi * (180.0 / math.pi), 360.0)
+    return out
+
+
+@njit(cache=True)
+def divergence(state, e_heading, vx, ramp, half_pi, lateral_limit, rate_limit):
+    """The checks of :meth:`latcosim.group.Group._check` in one pass: ``(sound, fast)``,
+    ``sound`` false when a state is not finite, ``|e_heading| > half_pi`` or
+    ``|r| max(vx, 3) > lateral_limit``; ``fast`` when some ``|ramp| > rate_limit``."""
+    total = 0.0
+    sound = True
+    fast = False
+    for j in range(vx.size):
+        for c in range(5):
+            total += state[j, c]
+        if not abs(e_heading[j]) <= half_pi:
+            sound = False
+        if not abs(state[j, 4]) * max(vx[j], 3.0) <= lateral_limit:
+            sound = False
+        if abs(ramp[j]) > rate_limit:
+            fast = True
+    return sound and math.isfinite(total), fast
+
+
+def compile_seconds() -> dict:
+    """Seconds the kernels took to get ready in this process: ``{"load": s}`` where each
+    is loaded from the on-disk cache (or compiled, the first time on a machine, and
+    cached). Calls each kernel once on tiny inputs."""
+    start = time.perf_counter()
+    warm_up()
+    return {"kernels_ready_s": round(time.perf_counter() - start, 3)}
+
+
+def warm_up() -> None:
+    """Call each kernel once on tiny inputs (compiles or loads them)."""
+    one = np.zeros(1)
+    meta = np.array([0.2, 1.0, 3.0, 8.0, 1.0, 0.0, 1.6])
+    segments = np.ones((5, 16))
+    samples = np.zeros((9, 8))
+    state = np.zeros((1, 5))
+    track(state, one, one, segments, samples, meta)
+    project_path(one, one, one, segments, samples, meta)
+    interpolate_path(one, samples, meta)
+    error_rates(one, one, one, one, one, one)
+    vehicle = np.ones(6)
+    gains = np.zeros(6)
+    feedforward_gains(vehicle, one, 0.5, math.nan)
+    values = np.zeros((4, 1, 4))
+    count = np.zeros(1, np.int64)
+    pointer = np.zeros(1, np.int64)
+    index = np.zeros(1, np.int64)
+    obs = np.zeros((OBS_ROWS, 2))
+    lfp_steer(obs, index + 1, index, gains, vehicle, math.nan, 1, values, count, pointer, 4)
+    newest = np.zeros((1, 4))
+    append_rows(values, count, newest, np.ones(1, np.bool_), np.zeros((1, 4)))
+    send_messages(values, count, newest, np.zeros((1, 4)), 0.05, np.ones(1, np.bool_))
+    record_poses(values, count, newest, one, one, one, np.ones(1, np.bool_), 0.05)
+    for local in (True, False):
+        reference = project_recorded(values, count, pointer, one, one, one, 1, 4, 1, local)
+    ff_steer(obs, index, index + 1, index, gains, vehicle, math.nan, reference)
+    bicycle_step(state, one, one, one, 1, 0.01, 1.0, vehicle)
+    steer_hold(one, one, True, 0.5, 0.01)
+    poses(state, 1.0)
+    divergence(state, one, one, one, 1.5, 30.0, 10.0)
