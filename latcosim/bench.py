@@ -167,6 +167,8 @@ def run_case(case: Case, steps: int) -> dict:
         "realtime_factor": round(config.simulation.step / (us * 1e-6), 2),
         "peak_rss_mb": round(rss, 1), "peak_rss_loop_mb": round(loop_rss, 1),
         "export_rows": rows, "export_s": round(export_seconds, 2),
+        "sumo_step": config.simulation.step,
+        "control_step": getattr(config.simulation, "control_step", None) or config.simulation.step,
     }
     if not case.floor:
         return row
@@ -235,11 +237,33 @@ def machine() -> dict:
             "cpus": os.cpu_count(), "sumo": Simulation.version()}
 
 
+def kernel_seconds() -> dict:
+    """What the compiled kernels (:mod:`latcosim.kernels`) cost a fresh process to get ready
+    [s]: ``kernel_compile_s`` from an empty cache (paid once per machine: the machine code
+    is cached), ``kernel_load_s`` from the cache (every later process)."""
+    import tempfile
+
+    code = ("import json; from latcosim import kernels; "
+            "print(json.dumps(kernels.compile_seconds()))")
+    figures = {}
+    with tempfile.TemporaryDirectory() as empty:
+        for name, env in (("kernel_compile_s", {**os.environ, "NUMBA_CACHE_DIR": empty}),
+                          ("kernel_load_s", dict(os.environ))):
+            done = subprocess.run([sys.executable, "-c", code], env=env, check=False,
+                                  capture_output=True, text=True)
+            lines = done.stdout.strip().splitlines()
+            figures[name] = (json.loads(lines[-1])["kernels_ready_s"]
+                             if done.returncode == 0 and lines else None)
+    return figures
+
+
 def run_suite(quick: bool, out: Path | None, only: list[str] | None = None) -> dict:
     """Run every case in its own process; prints the table, returns (and writes) the JSON."""
     chosen = [c for c in cases() if (c.quick_steps if quick else c.steps)
               and (not only or c.name in only)]
-    figures = {"machine": machine(), "quick": quick, "cases": []}
+    figures = {"machine": machine(), "quick": quick, **kernel_seconds(), "cases": []}
+    print(f"kernels: compiled in {figures['kernel_compile_s']} s once per machine, "
+          f"loaded from the cache in {figures['kernel_load_s']} s per process")
     print(f"{'case':<24}{'vehicles':>9}{'backgr.':>8}{'latcosim':>11}{'floor':>9}"
           f"{'ratio':>7}{'x real':>8}{'peak MB':>9}")
     for case in chosen:

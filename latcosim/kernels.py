@@ -602,42 +602,46 @@ def divergence(state, e_heading, vx, ramp, half_pi, lateral_limit, rate_limit):
 
 
 def compile_seconds() -> dict:
-    """Seconds the kernels took to get ready in this process: ``{"load": s}`` where each
-    is loaded from the on-disk cache (or compiled, the first time on a machine, and
-    cached). Calls each kernel once on tiny inputs."""
+    """Seconds the kernels took to get ready in this process, ``{"kernels_ready_s": s}``:
+    each one loaded from the on-disk cache, or compiled (the first time on a machine) and
+    cached. Calls each kernel once on tiny inputs."""
     start = time.perf_counter()
     warm_up()
     return {"kernels_ready_s": round(time.perf_counter() - start, 3)}
 
 
 def warm_up() -> None:
-    """Call each kernel once on tiny inputs (compiles or loads them)."""
-    one = np.zeros(1)
-    meta = np.array([0.2, 1.0, 3.0, 8.0, 1.0, 0.0, 1.6])
-    segments = np.ones((5, 16))
-    samples = np.zeros((9, 8))
-    state = np.zeros((1, 5))
-    track(state, one, one, segments, samples, meta)
-    project_path(one, one, one, segments, samples, meta)
-    interpolate_path(one, samples, meta)
-    error_rates(one, one, one, one, one, one)
-    vehicle = np.ones(6)
-    gains = np.zeros(6)
-    feedforward_gains(vehicle, one, 0.5, math.nan)
-    values = np.zeros((4, 1, 4))
-    count = np.zeros(1, np.int64)
-    pointer = np.zeros(1, np.int64)
-    index = np.zeros(1, np.int64)
-    obs = np.zeros((OBS_ROWS, 2))
-    lfp_steer(obs, index + 1, index, gains, vehicle, math.nan, 1, values, count, pointer, 4)
-    newest = np.zeros((1, 4))
-    append_rows(values, count, newest, np.ones(1, np.bool_), np.zeros((1, 4)))
-    send_messages(values, count, newest, np.zeros((1, 4)), 0.05, np.ones(1, np.bool_))
-    record_poses(values, count, newest, one, one, one, np.ones(1, np.bool_), 0.05)
-    for local in (True, False):
-        reference = project_recorded(values, count, pointer, one, one, one, 1, 4, 1, local)
-    ff_steer(obs, index, index + 1, index, gains, vehicle, math.nan, reference)
-    bicycle_step(state, one, one, one, 1, 0.01, 1.0, vehicle)
-    steer_hold(one, one, True, 0.5, 0.01)
-    poses(state, 1.0)
-    divergence(state, one, one, one, 1.5, 30.0, 10.0)
+    """Run each kernel once as a step of the product calls it (a small circuit, LFP and FF
+    platoons of three, 3 steps): compiles them, or loads them from the cache, for the
+    argument types the product passes."""
+    from controllers.base import Observation
+    from controllers.gains import ControllerGains
+    from controllers.registry import make_controller
+    from latcosim import vehicle
+    from latcosim.channel import Information
+    from latcosim.path import DesiredPath
+
+    u = np.linspace(0.0, 2.0 * np.pi, 100, endpoint=False)
+    path = DesiredPath.from_polyline(50.0 * np.cos(u), 50.0 * np.sin(u), True)
+    p = vehicle.BicycleParameters()
+    path.at(np.array([1.0]))
+    path.project(np.array([50.0]), np.array([0.0]), np.array([0.0]))
+    for strategy in ("lfp", "ff"):
+        controller = make_controller(ControllerGains(strategy=strategy), p, 3, 10.0,
+                                     Information(path=path))
+        l = np.array([20.0, 10.0, 0.0])
+        at = path.at(l)
+        state = np.column_stack((at.x, at.y, at.heading, np.zeros(3), np.zeros(3)))
+        vx, previous = np.full(3, 10.0), None
+        for k in range(3):
+            rows = path.track(state, vx, l)
+            command = controller.steer(Observation.of_rows(rows, 0.01 * k, None))
+            steer, ramp = steer_hold(command.steer, command.steer if previous is None
+                                     else previous, previous is not None, p.max_steer, 0.01)
+            previous = steer
+            state = vehicle.step(state, steer, vx, 0.01, p, ramp)
+            divergence(state, rows[OBS_E_HEADING], vx, ramp, 1.5, 30.0, 10.0)
+            poses(state, p.cg_to_front_bumper)
+            l = rows[OBS_L]
+    error_rates(l, l, l, l, l, l)
+    feedforward_gains(np.ones(6), l, 0.5, math.nan)
