@@ -1,0 +1,157 @@
+"""Tests of the junction map of a desired path and of the per-vehicle route matching
+(``latcosim.group.junction_map``, ``Group.on_route``), without SUMO.
+
+A stand-in answers ``road_position`` with an internal lane (``:j``) inside given boxes of the
+plane and a normal edge elsewhere. The expectation is written from the path's geometry: the
+arc lengths whose point is inside a box, widened by the 5 m margin along the path (cyclic
+on a circuit, cut at the ends of an open path), by a plain loop over the samples.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from latcosim.group import JUNCTION_MARGIN, WIDE_FRACTION, Group, junction_map
+from latcosim.path import DesiredPath
+from latcosim.sumo import RoadPosition
+
+
+class Junctions:
+    """``road_position`` of a network whose internal lanes fill the boxes
+    ``(x0, x1, y0, y1)``."""
+
+    def __init__(self, *boxes):
+        self.boxes = boxes
+
+    def road_position(self, x, y):
+        inside = any(x0 <= x <= x1 and y0 <= y <= y1 for x0, x1, y0, y1 in self.boxes)
+        return RoadPosition(edge=":j_0" if inside else "e", lane=0, pos=0.0)
+
+
+def straight(length: float) -> DesiredPath:
+    x = np.linspace(0.0, length, int(length) + 1)
+    return DesiredPath.from_polyline(x, np.zeros_like(x), closed=False)
+
+
+def circle(radius: float) -> DesiredPath:
+    angle = np.linspace(0.0, 2.0 * np.pi, 2000, endpoint=False)
+    return DesiredPath.from_polyline(radius * np.cos(angle), radius * np.sin(angle), closed=True)
+
+
+def expected(path: DesiredPath, sim: Junctions) -> np.ndarray:
+    """For l = 0, 1, 2, ... m: some point within ``JUNCTION_MARGIN`` along the path lies in
+    a junction (a plain loop; along a circuit the distance is the shorter way round)."""
+    l = np.arange(0.0, path.length, 1.0)
+    point = path.at(l)
+    inside = [sim.road_position(x, y).edge.startswith(":") for x, y in zip(point.x, point.y)]
+    core = l[np.array(inside)]
+    marked = []
+    for s in l:
+        gap = np.abs(core - s)
+        if path.closed:
+            gap = np.minimum(gap, np.floor(path.length) + 1.0 - gap)   # samples 1 m apart
+        marked.append(bool(len(core)) and gap.min() <= JUNCTION_MARGIN + 1e-9)
+    return np.array(marked)
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, last)`` sample of each run of true values."""
+    edges = np.diff(np.concatenate(([0], mask.astype(int), [0])))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
+
+
+def test_the_margin_is_five_metres():
+    assert JUNCTION_MARGIN == 5.0 and WIDE_FRACTION == 0.5
+
+
+def test_an_open_path_marks_each_junction_and_five_metres_either_side():
+    """A 200 m straight through junctions at x = 60.5-63.5 m and 120.5-121.5 m: exactly the
+    samples 56..68 and 116..126 are marked."""
+    path = straight(200.0)
+    sim = Junctions((60.5, 63.5, -5.0, 5.0), (120.5, 121.5, -5.0, 5.0))
+    marked = junction_map(sim, path)
+    assert len(marked) == 200          # l = 0, 1, ..., 199 m
+    assert runs(marked) == [(56, 68), (116, 126)]
+    np.testing.assert_array_equal(marked, expected(path, sim))
+
+
+def test_an_open_path_is_not_padded_round_its_ends():
+    """A junction at the start of an open path widens only forwards, one at its end only
+    backwards: an open path does not continue into its start."""
+    path = straight(100.0)
+    start, end = Junctions((-1.0, 1.5, -5.0, 5.0)), Junctions((98.5, 101.0, -5.0, 5.0))
+    assert runs(junction_map(start, path)) == [(0, 6)]
+    assert runs(junction_map(end, path)) == [(94, 99)]
+    for sim in (start, end):
+        np.testing.assert_array_equal(junction_map(sim, path), expected(path, sim))
+
+
+def test_a_circuit_is_padded_across_its_start():
+    """On a circle (R = 40 m, 252 samples), a junction on sample 1 (just after the start
+    line) is marked 5 m back into the end of the lap, and one on sample 250 (just before
+    it) 5 m forward into the lap's start."""
+    radius = 40.0
+    path = circle(radius)
+    after = Junctions((radius - 2.0, radius + 2.0, 0.4, 1.2))
+    marked = junction_map(after, path)
+    assert len(marked) == 252
+    np.testing.assert_array_equal(marked, expected(path, after))
+    assert runs(marked) == [(0, 6), (248, 251)]
+    before = Junctions((radius - 2.0, radius + 2.0, -1.8, -1.0))
+    marked = junction_map(before, path)
+    np.testing.assert_array_equal(marked, expected(path, before))
+    assert runs(marked) == [(0, 3), (245, 251)]
+
+
+def test_no_junction_no_mark():
+    assert not junction_map(Junctions(), straight(50.0)).any()
+    assert not junction_map(Junctions(), circle(20.0)).any()
+
+
+def group(junctions, l, closed: bool, wide=False, front: float = 2.2):
+    """What ``Group.on_route`` reads of a group."""
+    return SimpleNamespace(
+        junctions=None if junctions is None else np.asarray(junctions, bool),
+        platoon=SimpleNamespace(l=np.asarray(l, float)),
+        config=SimpleNamespace(vehicle=SimpleNamespace(cg_to_front_bumper=front)),
+        path=SimpleNamespace(closed=closed), wide=wide)
+
+
+def test_on_route_reads_the_map_at_each_front_bumper():
+    """The map is read at the front bumper's arc length (C.G. + 2.2 m), per vehicle."""
+    marked = np.zeros(100, bool)
+    marked[40:51] = True
+    l = np.array([36.0, 37.9, 38.0, 48.7, 48.9, 10.0])
+    np.testing.assert_array_equal(Group.on_route(group(marked, l, closed=False)),
+                                  [False, True, True, True, False, False])
+
+
+def test_on_route_on_a_circuit_wraps_every_lap_and_an_open_path_clips():
+    """On a circuit the front's arc length is read lap after lap (l = 2 laps + 42 m is
+    junction sample 42); on an open path beyond either end it is the end sample."""
+    marked = np.zeros(100, bool)
+    marked[40:51] = True
+    marked[99] = True
+    l = np.array([200.0 + 40.0, 100.0 + 97.0, 300.0 + 60.0])
+    np.testing.assert_array_equal(Group.on_route(group(marked, l, closed=True, front=2.0)),
+                                  [True, True, False])
+    l = np.array([250.0, -30.0, 45.0])
+    np.testing.assert_array_equal(Group.on_route(group(marked, l, closed=False, front=2.0)),
+                                  [True, False, True])
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_a_wide_vehicle_is_matched_to_its_route_anywhere(closed):
+    """A vehicle more than half a lane off the path is matched to its own route even far
+    from any junction; the others are not."""
+    marked = np.zeros(100, bool)
+    wide = np.array([True, False, False])
+    out = Group.on_route(group(marked, [10.0, 20.0, 30.0], closed, wide=wide))
+    np.testing.assert_array_equal(out, [True, False, False])
+
+
+def test_before_the_map_is_made_every_pose_is_matched_to_the_route():
+    assert Group.on_route(group(None, [1.0], closed=True)) is True
