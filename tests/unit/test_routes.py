@@ -1,10 +1,13 @@
 """Tests of latcosim.routes: the moving route horizon a platoon vehicle carries in SUMO.
 
 No SUMO: a stand-in records what ``keep_routes`` reads and writes and plays SUMO's part the
-way libsumo does it (``setRoute`` must start at the current edge and resets the route index
-to 0; a vehicle advances along its SUMO route; a pose matched to the nearest lane can put it
-on an edge that SUMO then makes its whole route). The expectation is written from the
-vehicle's true place on its planned route, kept by the test, not by ``keep_routes``.
+way libsumo 1.28 does it (seen in ``tests/integration/test_route_horizon.py``): ``setRoute``
+must start at the current edge and SUMO keeps the edges already passed in front of it (the
+route index stays); a vehicle advances along its SUMO route; a pose matched to the route
+finds the *first* pass of its edge in it, so on a circuit the index jumps back a lap once
+the route holds an edge twice; a pose matched to the nearest lane off the route makes that
+edge the whole route. The expectation is written from the vehicle's true place on its
+planned route, kept by the test, not by ``keep_routes``.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ class Roads:
         if vid in self.refuse or edges[0] != self.route[vid][self.index[vid]]:
             return False        # libsumo refuses a route that does not start on the current edge
         self.writes.append((vid, list(edges)))
-        self.route[vid], self.index[vid] = list(edges), 0
+        self.route[vid] = self.route[vid][:self.index[vid]] + list(edges)
         return True
 
     # SUMO's own moves.
@@ -48,10 +51,20 @@ class Roads:
         assert self.index[vid] + 1 < len(self.route[vid]), f"{vid} would arrive: route ended"
         self.index[vid] += 1
 
+    def match_on_route(self, vid):
+        """A pose matched to the route: SUMO takes the first pass of the current edge."""
+        self.index[vid] = self.route[vid].index(self.current(vid))
+
     def matched_to(self, vid, edge):
-        """A pose matched to the nearest lane found it on ``edge``, not on the route: SUMO
-        replaces the route by that edge alone."""
-        self.route[vid], self.index[vid] = [edge], 0
+        """A pose matched to the nearest lane found it on ``edge``: the first pass of it in
+        the route if the route holds it, else SUMO makes that edge the whole route."""
+        if edge in self.route[vid]:
+            self.index[vid] = self.route[vid].index(edge)
+        else:
+            self.route[vid], self.index[vid] = [edge], 0
+
+    def ahead(self, vid):
+        return self.route[vid][self.index[vid]:]
 
     def current(self, vid):
         return self.route[vid][self.index[vid]]
@@ -68,23 +81,29 @@ def platoon(n: int, start: int = 0) -> tuple[Platoon, Roads]:
 
 
 def test_the_horizon_moves_along_the_planned_route_over_every_lap():
-    """Driving four laps edge by edge, with the horizon checked twice on every edge: SUMO's
-    route is always the next ``ROUTE_HORIZON`` planned edges from the vehicle's true place
-    (never an edge twice, never back to an earlier lap), and the vehicle never runs out of
-    route."""
+    """Driving four laps edge by edge, each pose matched to the route, with the horizon
+    checked twice on every edge: the route ahead in SUMO is always the next
+    ``ROUTE_HORIZON`` planned edges from the vehicle's true place (never an edge twice,
+    never a lap skipped), the vehicle never runs out of route, and the whole route (passed
+    edges included) never holds more than a lap and a horizon: the index jumps back to the
+    first pass once a lap, and that one repair a lap is all that is counted."""
     p, roads = platoon(1)
     planned = p.routes[0]
+    jumps = 0
     for true in range(len(planned) - 1):
         for _ in range(2):
             keep_routes(roads, p)
             assert roads.current("v1") == planned[true]
-            ahead = roads.route["v1"][roads.index["v1"]:]
+            ahead = roads.ahead("v1")
             assert ahead == list(planned[true:true + ROUTE_HORIZON]), (true, ahead)
-            assert len(roads.route["v1"]) <= ROUTE_HORIZON
-            assert len(set(roads.route["v1"])) == len(roads.route["v1"])
+            assert len(set(ahead)) == len(ahead)
+            assert len(roads.route["v1"]) <= len(LAP) + ROUTE_HORIZON - 1
             assert p.indices == [true]
         roads.advance("v1")
-    assert p.route_repairs == 0
+        before = roads.index["v1"]
+        roads.match_on_route("v1")
+        jumps += roads.index["v1"] < before
+    assert jumps == LAPS and p.route_repairs == jumps     # one a lap: the planned route drives 4 laps past its start lap
     # One write per edge entered after the first (the horizon moves once per edge): a check
     # on an edge already written for changes nothing.
     assert len(roads.writes) == len(planned) - 2
@@ -98,16 +117,16 @@ def test_each_vehicle_keeps_its_own_place():
     keep_routes(roads, p)
     assert [roads.current(v) for v in p.ids] == ["c", "b", "a"]
     assert p.indices == [2, 1, 0]
-    assert roads.route["v1"] == ["c", "d", "e", "a"]
-    assert roads.route["v2"] == ["b", "c", "d", "e"]
-    assert roads.route["v3"] == ["a", "b", "c", "d"]
+    assert roads.ahead("v1") == ["c", "d", "e", "a"]
+    assert roads.ahead("v2") == ["b", "c", "d", "e"]
+    assert roads.ahead("v3") == ["a", "b", "c", "d"]
 
 
 def test_a_pose_matched_to_the_edge_behind_costs_no_lap():
     """After the horizon moved onto 'b' of lap 3, a pose written near the start of 'b' is
-    matched to the end of 'a' (the edge behind): SUMO cuts the route to ('a',). The planned
-    route goes back from that 'a' of the same lap, not from the next lap's 'a' (which would
-    skip a lap of the planned route: the vehicle would finish a lap early)."""
+    matched to the end of 'a' (the edge behind). The planned route goes back from that 'a'
+    of the same lap, not from the next lap's 'a' (which would skip a lap of the planned
+    route: the vehicle would finish a lap early)."""
     p, roads = platoon(1)
     planned = p.routes[0]
     b_lap3 = [i for i, e in enumerate(planned) if e == "b"][2]
@@ -119,13 +138,12 @@ def test_a_pose_matched_to_the_edge_behind_costs_no_lap():
     roads.matched_to("v1", "a")
     keep_routes(roads, p)
     assert p.indices == [b_lap3 - 1]
-    assert roads.route["v1"] == list(planned[b_lap3 - 1:b_lap3 - 1 + ROUTE_HORIZON])
+    assert roads.ahead("v1") == list(planned[b_lap3 - 1:b_lap3 - 1 + ROUTE_HORIZON])
     # And on again along the same lap.
     roads.advance("v1")
     keep_routes(roads, p)
     assert p.indices == [b_lap3] and roads.current("v1") == "b"
-    # The cut route was the start of the planned one: nothing had to be repaired.
-    assert p.route_repairs == 0
+    assert roads.ahead("v1") == list(planned[b_lap3:b_lap3 + ROUTE_HORIZON])
 
 
 def test_a_route_sumo_changed_is_repaired_and_counted():
@@ -134,10 +152,11 @@ def test_a_route_sumo_changed_is_repaired_and_counted():
     p, roads = platoon(1)
     roads.advance("v1")
     keep_routes(roads, p)
+    assert p.route_repairs == 0
     roads.route["v1"], roads.index["v1"] = ["b", "x", "y"], 0
     keep_routes(roads, p)
     assert p.route_repairs == 1
-    assert roads.route["v1"] == ["b", "c", "d", "e"] and p.indices == [1]
+    assert roads.ahead("v1") == ["b", "c", "d", "e"] and p.indices == [1]
 
 
 def test_a_route_sumo_replaced_by_a_wrong_edge_is_left_alone_and_a_refusal_keeps_the_place():
@@ -157,7 +176,7 @@ def test_a_route_sumo_replaced_by_a_wrong_edge_is_left_alone_and_a_refusal_keeps
     assert p2.indices == [0]
     roads2.refuse.clear()
     keep_routes(roads2, p2)
-    assert p2.indices == [1] and roads2.route["v1"] == ["b", "c", "d", "e"]
+    assert p2.indices == [1] and roads2.ahead("v1") == ["b", "c", "d", "e"]
 
 
 @pytest.mark.parametrize("start", [0, 3])
@@ -173,5 +192,5 @@ def test_removing_a_member_keeps_the_others_places(start):
     roads.advance("v1")
     keep_routes(roads, p)
     assert p.indices == [4, 0]
-    assert roads.route["v1"] == list(p.routes[0][4:4 + ROUTE_HORIZON])
-    assert roads.route["v3"] == list(p.routes[1][:ROUTE_HORIZON])
+    assert roads.ahead("v1") == list(p.routes[0][4:4 + ROUTE_HORIZON])
+    assert roads.ahead("v3") == list(p.routes[1][:ROUTE_HORIZON])
