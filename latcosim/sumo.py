@@ -41,6 +41,18 @@ own vehicles; the pose written by moveToXY then replaces the position (the plato
 exact pose and SUMO's longitudinal motion). Requests below about 2e-5 m are ignored by SUMO;
 the one left behind is SUMO's lateral speed reading of at most 0.01 m/s."""
 
+STEERED_LANE_CHANGE_MODE = 0b11_0000_0000
+"""SUMO lane change mode of the vehicles latcosim steers (``setLaneChangeMode``).
+
+Bits 0-7 are 0: SUMO's lane-change model makes no change of its own (strategic,
+cooperative, speed gain, keep right). Bits 8-9 are 3 ("change if not blocked"): a TraCI
+request, here the footprint registration (:data:`SUBLANE_NUDGE`), is carried out without
+adapting the vehicle's speed or its neighbours'. With 0 there (lane change mode 0) SUMO
+makes every request urgent (``LCA_URGENT``: "change regardless of blockers, adapt own speed
+and speed of blockers"), and its lane changer then brakes a platoon vehicle whose lateral
+move it cannot complete before the end of its lane: measured in the adopted test-track
+scenario, cav2 slowed to 9.19 m/s at the hairpin's exit instead of 9.64 m/s."""
+
 KEEP_MEMBERS = (("collision.action", "warn"), ("time-to-teleport", "-1"))
 """SUMO options that keep platoon members in the simulation: a collision is reported and
 nobody is removed or teleported (FF followers that run off the road touch each other by
@@ -264,12 +276,12 @@ class Simulation:
     def add_vehicle(self, vehicle_id: str, edges: list[str], type_id: str, lane: int,
                     pos: float, speed: float) -> None:
         """Add a vehicle on its own route, front bumper at ``pos`` [m] of ``lane``, SUMO's
-        lane changing off."""
+        lane changing off (:data:`STEERED_LANE_CHANGE_MODE`)."""
         route_id = f"{vehicle_id}_route"
         self._sumo.route.add(route_id, edges)
         self._vehicle.add(vehicle_id, route_id, typeID=type_id, departLane=str(lane),
                           departPos=repr(pos), departSpeed=repr(speed))
-        self._vehicle.setLaneChangeMode(vehicle_id, 0)
+        self._vehicle.setLaneChangeMode(vehicle_id, STEERED_LANE_CHANGE_MODE)
         self._vehicle.setLateralAlignment(vehicle_id, "arbitrary")
         self.requested[vehicle_id] = RoadPosition(edge=edges[0], lane=lane, pos=pos)
 
@@ -295,9 +307,10 @@ class Simulation:
         return int(self._vehicle.getLaneIndex(vehicle_id))
 
     def take_over(self, ids: list[str]) -> None:
-        """Switch SUMO's lane changing off for vehicles latcosim steers."""
+        """Switch SUMO's lane changing off for vehicles latcosim steers
+        (:data:`STEERED_LANE_CHANGE_MODE`)."""
         for vid in ids:
-            self._vehicle.setLaneChangeMode(vid, 0)
+            self._vehicle.setLaneChangeMode(vid, STEERED_LANE_CHANGE_MODE)
             self._vehicle.setLateralAlignment(vid, "arbitrary")
 
     def restore_route(self, vehicle_id: str, edges: list[str]) -> bool:

@@ -39,7 +39,10 @@ def two_lanes(tmp_path_factory):
     return net
 
 
-def _start(net, follower: str):
+def _start(net, follower: str, steered: bool = True):
+    """The road with ``p`` and the follower ``f``; ``p`` steered as latcosim steers its
+    vehicles (:meth:`Simulation.take_over`), or left to SUMO (lane change mode 0, SUMO's
+    sublane model moving it on request)."""
     sim = Simulation(net, STEP, 1, 0.4)
     sumo = sim._sumo
     sumo.route.add("r", ["E"])
@@ -57,8 +60,11 @@ def _start(net, follower: str):
                      departSpeed="15")
     sumo.vehicle.setLaneChangeMode("f", 0)
     sim.step()
-    sumo.vehicle.setLaneChangeMode("p", 0)
-    sumo.vehicle.setLateralAlignment("p", "arbitrary")
+    if steered:
+        sim.take_over(["p"])
+    else:
+        sumo.vehicle.setLaneChangeMode("p", 0)
+        sumo.vehicle.setLateralAlignment("p", "arbitrary")
     return sim, sumo
 
 
@@ -71,7 +77,7 @@ def _observe(sim, sumo):
 def native(net, follower: str, targets: list[tuple[float, float]], steps: int):
     """SUMO moves p sideways itself: ``targets`` ``(time, offset from lane 0's centre)``
     requested with ``changeSublane``; returns p's offsets and the follower's speeds and gaps."""
-    sim, sumo = _start(net, follower)
+    sim, sumo = _start(net, follower, steered=False)
     sumo.vehicle.setMaxSpeedLat("p", 2.0)
     centre = sumo.lane.getShape("E_0")[0][1]
     pending = list(targets)

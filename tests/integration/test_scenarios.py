@@ -36,11 +36,6 @@ def test_adopted_platoon_is_string_stable_and_tracks_closely(adopted):
     assert adopted.summary["max_abs_e_lat"].max() < 0.3
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 16 regression: the footprint registration (a 1e-4 m changeSublane request per step "
-    "near a lane border) slows cav2 to 9.19 m/s at l = 984 m, the hairpin; with the "
-    "registration off cav2 keeps 9.64 m/s, as cav0 and cav1 do: SUMO's longitudinal motion "
-    "must not change"))
 def test_adopted_platoon_keeps_the_scenario_speed(adopted):
     assert_roster(adopted, ["cav0", "cav1", "cav2"])
     speeds = adopted.trajectory["speed"]
