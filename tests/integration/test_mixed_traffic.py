@@ -35,25 +35,56 @@ def test_background_traffic_runs_alongside_the_platoon(cut_in_runs):
     assert 0.0 < clearance.min() < 2.0
 
 
-@pytest.mark.parametrize("strategy", ["lfp", pytest.param("ff", marks=pytest.mark.xfail(
-    strict=True, reason="found at the end of the session: after the cut-in the FF follower v3 "
-    "yaws at 1.35 rad/s at 24.4 m/s (33 m/s^2) at t = 86.66 s and the divergence check of "
-    "issue 11 ends the run (complete false); to be explained before the test is restored"))])
-def test_cut_in_is_recorded_and_the_run_goes_on(cut_in_runs, strategy):
-    result = cut_in_runs[strategy]
+def test_cut_in_is_recorded_and_the_run_goes_on(cut_in_runs):
+    result = cut_in_runs["lfp"]
     assert_roster(result, ids(4))
     events = result.events
     cut = events[(events["kind"] == "cut_in") & events["detail"].str.contains("into the gap")]
     assert len(cut) == 1 and cut["vehicle"].iloc[0] == "v3"
     assert cut["t"].iloc[0] == pytest.approx(75.0, abs=0.02)
-    if strategy == "ff":
-        # The intruder hides v2's pose from v3's sensor: v3 falls back to its recorded path.
-        hidden = events[(events["kind"] == "sensing_fallback") & (events["vehicle"] == "v3")]
-        assert len(hidden) >= 1 and hidden["t"].min() >= 75.0
-    else:
-        # V2V still hears the platoon predecessor: no fallback for v3 after the cut-in.
-        assert not ((events["kind"] == "v2v_fallback") & (events["vehicle"] == "v3")).any()
+    # V2V still hears the platoon predecessor: no fallback for v3 after the cut-in.
+    assert not ((events["kind"] == "v2v_fallback") & (events["vehicle"] == "v3")).any()
     assert np.isfinite(result.summary["l2_e_lat"]).all()
+
+
+def test_ff_follower_hidden_by_the_cut_in_drives_off_and_diverges_when_it_sees_again(
+        cut_in_runs):
+    """FF has no path but the one it saw its predecessor drive. The intruder hides v2 from
+    v3 for 8.6 s (200 m at 21-24 m/s); past the last pose it recorded v3 drives on straight
+    along that pose's yaw while the highway curves away, until it is 1.7 m off the lane's
+    centre (a lane departure). Then it sees v2 again, 1.7 m aside of its straight: the step
+    in its reference makes it steer 0.39 rad, a yaw rate of 1.35 rad/s at 24.4 m/s (33 m/s^2,
+    beyond tyres; the linear tyre model gives it) and the divergence check ends the run.
+    Measured: the same run with the footprint registration off, and on the tree before the
+    footprint and contact checks existed, is identical to the last digit up to that point;
+    without the divergence check (older trees) v3 went on to 36 m/s^2 and 2.75 m off."""
+    result = cut_in_runs["ff"]
+    assert_roster(result, ids(4), complete=False)
+    events = result.events
+    cut = events[(events["kind"] == "cut_in") & events["detail"].str.contains("into the gap")]
+    assert len(cut) == 1 and cut["vehicle"].iloc[0] == "v3"
+    assert cut["t"].iloc[0] == pytest.approx(75.0, abs=0.02)
+    v3 = events[events["vehicle"] == "v3"]
+    # The intruder hides v2's pose from v3's sensor for long: v3 falls back to its recorded
+    # path and drives past its end ...
+    hidden = v3[v3["kind"] == "sensing_fallback"]
+    assert len(hidden) >= 1 and hidden["t"].min() >= 75.0
+    first = hidden.iloc[0]["detail"]
+    assert float(first.split("(")[1].split(" s)")[0]) > 5.0, first
+    # ... leaves its lane ...
+    departed = v3[v3["kind"] == "lane_departure"]
+    assert len(departed) == 1 and departed["t"].iloc[0] > hidden["t"].min()
+    # ... and ends the run diverging just after it sees v2 again (the only divergence).
+    diverged = events[events["kind"] == "diverged"]
+    assert list(diverged["vehicle"]) == ["v3"]
+    t_end = diverged["t"].iloc[0]
+    assert t_end > departed["t"].iloc[0] and t_end == pytest.approx(result.trajectory["t"].max())
+    assert "yaw rate" in diverged["detail"].iloc[0]
+    log = result.trajectory[result.trajectory["vehicle"] == "v3"]
+    assert log["e_lat"].abs().max() > 1.5
+    # Until it lost sight of v2 it tracked closely.
+    before = log[log["t"] < hidden["t"].min()]
+    assert before["e_lat"].abs().max() < 0.05
 
 
 def test_cut_in_at_an_arc_length():
