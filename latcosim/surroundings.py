@@ -36,14 +36,21 @@ def add_traffic(sim: Simulation, config: Config, net_edges: list[str], horizon: 
     of vehicles. Random trips pick origin and destination edges among
     ``net_edges`` and let SUMO find the route."""
     rng = np.random.default_rng(config.simulation.seed + 104729)
+    places = np.random.default_rng(config.simulation.seed + 7919)
     count = 0
     for k, flow in enumerate(config.traffic):
         type_id = f"latcosim_traffic_{k}"
         sim.add_traffic_type(type_id, flow.speed_factor)
         end = flow.end or horizon
-        for _ in range(flow.initial):
-            if sim.add_background(f"traffic_{k}_{count}", list(flow.route), flow.begin,
-                                  "random", type_id, position="random_free"):
+        if flow.initial:
+            # SUMO's departPos is on the first edge of a vehicle's route: each initial
+            # vehicle starts on an edge of the route drawn by its lane length (lanes times
+            # length), so they are spread along the whole route, not queued on its first.
+            room = np.array([sim.lane_count(e) * sim.lane_length(e, 0) for e in flow.route])
+            starts = places.choice(len(flow.route), size=flow.initial, p=room / room.sum())
+        for n in range(flow.initial):
+            if sim.add_background(f"traffic_{k}_{count}", list(flow.route[starts[n]:]),
+                                  flow.begin, "random", type_id, position="random_free"):
                 count += 1
         t = flow.begin + rng.exponential(3600.0 / flow.vehicles_per_hour)
         while t < end:
