@@ -33,6 +33,14 @@ ROOT = Path(__file__).resolve().parents[1]
 HIGHWAY = ROOT / "sumo_nets" / "highway"
 
 
+def _out() -> str:
+    """Where the cases' results and poses go: ``latcosim_bench`` in the temporary folder
+    (``TMPDIR``), so a run elsewhere does not meet another's folder."""
+    import tempfile
+
+    return str(Path(tempfile.gettempdir()) / "latcosim_bench")
+
+
 @dataclass(frozen=True)
 class Case:
     """One benchmark case: a config (raw TOML data with absolute paths, or ``{"file",
@@ -65,7 +73,7 @@ def _traffic(count: int) -> list[dict]:
 def _paper(laps: int = 1) -> dict:
     """The paper's experiment file, with ``laps`` laps."""
     return {"file": str(ROOT / "experiments" / "paper_lfp_12.toml"),
-            "overrides": [f"simulation.laps={laps}", "output.directory='/tmp/latcosim_bench'"]}
+            "overrides": [f"simulation.laps={laps}", f"output.directory='{_out()}'"]}
 
 
 def _highway(vehicles_per_lane: tuple[int, ...], platoon_size: int, background: int) -> dict:
@@ -80,7 +88,7 @@ def _highway(vehicles_per_lane: tuple[int, ...], platoon_size: int, background: 
         "simulation": {"max_time": 3600.0},
         "platoons": platoons,
         "traffic": _traffic(background),
-        "output": {"directory": "/tmp/latcosim_bench"},
+        "output": {"directory": _out()},
     }
 
 
