@@ -147,9 +147,10 @@ def _start(case: Case):
 def run_case(case: Case, steps: int) -> dict:
     """Time latcosim for ``steps`` steps of ``case`` in this process; saves the poses it
     wrote for the floor."""
-    from latcosim import cosim, vehicle
+    from latcosim import cosim, kernels, vehicle
     from latcosim.assembly import assemble
 
+    kernels.warm_up()  # loaded from the cache (or compiled) before the timing starts
     config, sim, groups = _start(case)
     try:
         present = len(sim.present())

@@ -237,6 +237,7 @@ def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPat
     if len(groups) > 1:
         for group in groups:
             group.watch_others = True   # contacts between groups
+            group.peers = [g for g in groups if g is not group]
     return groups
 
 

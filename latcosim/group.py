@@ -123,10 +123,10 @@ class Group:
         self.watch = bool(config.traffic or config.road.sumocfg)
         self.neighbours = self.watch or bool(config.cut_ins)
         self.footprints = Footprints(config.vehicle.width)
-        self.watch_others = self.neighbours
-        """Check contacts with vehicles outside the group too (traffic, cut-ins, other
-        groups)."""
+        self._watch_others = self.neighbours
         self._watching = False
+        self.peers: list[Group] = []
+        """The run's other groups (set by :func:`latcosim.cosim.insert_groups`)."""
         self.previous: np.ndarray | None = None
         self.chatter = 0
         self.junctions: np.ndarray | None = None
@@ -135,6 +135,23 @@ class Group:
             path, float(cap), config.platoon.curve_deceleration)
         """The curvature speed cap (:mod:`latcosim.speed_cap`), None when it is off."""
         self.wide: np.ndarray | bool = False
+        self._limits = np.array([p.max_steer, s.off_road_distance,
+                                 WIDE_FRACTION * path.lane_width, p.cg_to_front_bumper,
+                                 vehicle.MIN_DYNAMIC_SPEED, HALF_PI,
+                                 LATERAL_ACCELERATION_LIMIT, STEER_RATE_LIMIT])
+        """The limits :func:`latcosim.kernels.advance` takes."""
+
+    @property
+    def watch_others(self) -> bool:
+        """Check contacts with vehicles outside the group too (traffic, cut-ins, other
+        groups); set, it also tells the surroundings that such vehicles exist (an FF
+        follower's predecessor can then be hidden)."""
+        return self._watch_others
+
+    @watch_others.setter
+    def watch_others(self, value: bool) -> None:
+        self._watch_others = bool(value)
+        self.surroundings.outsiders |= self._watch_others
 
     def map_junctions(self, sim: Simulation) -> None:
         """Find where the group's desired path crosses junctions (see :meth:`on_route`)."""
@@ -175,12 +192,22 @@ class Group:
         visible = self.surroundings.visible(sim, x, y)
         command = self.controller.steer(Observation.of_rows(rows, t, visible))
         previous = self.previous
-        steer, ramp = kernels.steer_hold(command.steer, command.steer if previous is None
-                                         else previous,
-                                         previous is not None, p.max_steer, dt)
-        distance = np.abs(e_lat)
-        platoon.off_road |= distance > self.config.simulation.off_road_distance
-        self.wide = distance > WIDE_FRACTION * self.path.lane_width
+        if p.standard:
+            new, steer, ramp, poses, self.wide, sound, fast, slowest = kernels.advance(
+                state, rows, command.steer, command.steer if previous is None else previous,
+                previous is not None, vx, dt, vehicle.vehicle_row(p), self._limits,
+                platoon.off_road)
+            if slowest < vehicle.FULL_DYNAMIC_SPEED:
+                new = vehicle.blend_slow(new, state, steer, ramp, vx, dt, p)
+                poses = None
+        else:
+            steer, ramp = kernels.steer_hold(command.steer, command.steer if previous is None
+                                             else previous, previous is not None,
+                                             p.max_steer, dt)
+            distance = np.abs(e_lat)
+            platoon.off_road |= distance > self.config.simulation.off_road_distance
+            self.wide = distance > WIDE_FRACTION * self.path.lane_width
+            new, poses = vehicle.step(state, steer, vx, dt, p, ramp), None
         columns = command.columns
         if p.friction is not None:
             columns = {**columns, "tyre_usage": vehicle.tyre_usage(state, steer, vx, p)}
@@ -195,10 +222,13 @@ class Group:
         # First-order hold: the steering ramps over the step with the slope of the last two
         # commands (clipped at the end of the step to the steering limit).
         self.previous = steer
-        new = vehicle.step(state, steer, vx, dt, p, ramp)
-        self._check(new, e_heading, vx, ramp, t)
+        if poses is None:
+            self._check(new, e_heading, vx, ramp, t)
+            poses = kernels.poses(new, p.cg_to_front_bumper)
+        else:
+            self._checked(new, e_heading, vx, ramp, t, sound, fast)
         platoon.state = new
-        return kernels.poses(new, p.cg_to_front_bumper)
+        return poses
 
     def _check(self, state: np.ndarray, e_heading: np.ndarray, vx: np.ndarray, ramp,
                t: float) -> None:
@@ -213,6 +243,13 @@ class Group:
         ramp = np.broadcast_to(np.asarray(ramp, dtype=float), vx.shape)
         sound, fast = kernels.divergence(state, e_heading, vx, ramp, HALF_PI,
                                          LATERAL_ACCELERATION_LIMIT, STEER_RATE_LIMIT)
+        self._checked(state, e_heading, vx, ramp, t, sound, fast)
+
+    def _checked(self, state: np.ndarray, e_heading: np.ndarray, vx: np.ndarray,
+                 ramp: np.ndarray, t: float, sound: bool, fast: bool) -> None:
+        """:meth:`_check` given the kernel's verdicts ``sound`` and ``fast``."""
+        if not len(vx):
+            return
         if not sound:
             r = state[:, vehicle.R]
             finite = np.isfinite(state).all(axis=1)
@@ -253,12 +290,11 @@ class Group:
         platoon = self.platoon
         self.surroundings.step(sim, t, platoon.l)
         if steps % self.surroundings.contact_steps == 0:
-            if self.watch_others and not self._watching:
-                sim.watch_nearby(platoon.ids, NEARBY_RADIUS)
-                self._watching = True
+            by_sumo = self._others_by_sumo(sim, steps)
             xf, yf = vehicle.front_bumper(platoon.state, self.config.vehicle)
+            peers = self.peer_bodies() if self.watch_others and not by_sumo else None
             self.surroundings.check_contacts(sim, t, platoon.l, xf, yf,
-                                             platoon.state[:, vehicle.PSI], self.watch_others)
+                                             platoon.state[:, vehicle.PSI], by_sumo, peers)
         if steps % CHECK_STEPS == 0:
             if self.neighbours:
                 self.surroundings.clearance(sim, self.config.vehicle.width,
@@ -275,6 +311,42 @@ class Group:
                 self.check_stall(sim, t)
         if steps % ROUTE_CHECK_STEPS == 0:
             keep_routes(sim, platoon)
+
+    def _others_by_sumo(self, sim: Simulation, steps: int) -> bool:
+        """Whether this contact check asks SUMO for the vehicles around the group (a context
+        subscription, :meth:`Simulation.watch_nearby`): with traffic, cut-ins or a
+        scenario's demand, and once another group has finished (SUMO drives its vehicles
+        on). Other groups that latcosim still moves are checked from their own poses
+        (:meth:`peer_bodies`), which costs SUMO nothing."""
+        if not self.watch_others:
+            return False
+        if not self.neighbours and not self._watching:
+            if all(g.end_time is None for g in self.peers):
+                return False
+            # From the next check on (the subscription reports after SUMO's next step).
+            sim.watch_nearby(self.platoon.ids, NEARBY_RADIUS)
+            self._watching = True
+            return False
+        if not self._watching:
+            sim.watch_nearby(self.platoon.ids, NEARBY_RADIUS)
+            self._watching = True
+        return True
+
+    def peer_bodies(self):
+        """The bodies of the other groups' vehicles (:attr:`peers`): ``(ids, x_front,
+        y_front, psi, length, width)``, arrays over them [m, rad]."""
+        ids, parts = [], []
+        for g in self.peers:
+            if not g.ids:
+                continue
+            p = g.config.vehicle
+            xf, yf = vehicle.front_bumper(g.platoon.state, p)
+            ids += g.ids
+            parts.append((xf, yf, g.platoon.state[:, vehicle.PSI], np.full(len(xf), p.length),
+                          np.full(len(xf), p.width)))
+        if not parts:
+            return None
+        return (ids, *(np.concatenate(c) for c in zip(*parts)))
 
     def check_stall(self, sim: Simulation, t: float) -> None:
         """A ``stalled`` event with SUMO's cause when a member has stood still for

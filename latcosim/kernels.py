@@ -601,6 +601,45 @@ def divergence(state, e_heading, vx, ramp, half_pi, lateral_limit, rate_limit):
     return sound and math.isfinite(total), fast
 
 
+@njit(cache=True)
+def substeps_for(vx, dt, vehicle, v_min):
+    """:func:`latcosim.vehicle.substeps` (RK4 sub-steps keeping ``|lambda| dt`` of the tyre
+    dynamics below 0.5) and the slowest speed [m/s] (``v_min`` without vehicles)."""
+    slowest = vx[0] if vx.size else v_min
+    for j in range(1, vx.size):
+        slowest = min(slowest, vx[j])
+    a, b, cf, cr, m, iz = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4], vehicle[5]
+    v = max(slowest, v_min)
+    rate = max((cf + cr) / (m * v), (a * a * cf + b * b * cr) / (iz * v))
+    return max(1, math.ceil(rate * dt / 0.5)), slowest
+
+
+@njit(cache=True)
+def advance(state, obs, wanted, previous, has_previous, vx, dt, vehicle, limits, off_road):
+    """Steps 3-4 of the loop for the paper's model in one call: the steering hold
+    (:func:`steer_hold`), the RK4 step (:func:`bicycle_step`), the checks
+    (:func:`divergence`) and the new poses (:func:`poses`). ``limits``: max_steer [rad],
+    the off-road distance [m], the wide distance [m], C.G. to front bumper [m], v_min
+    [m/s], half_pi, the lateral-acceleration limit [m/s^2], the steering-rate limit
+    [rad/s]; ``off_road`` (rows of ``state``) is updated from ``|e_lat|`` of the packed
+    observation ``obs``; ``wanted``: the control law's steering [rad]. Returns ``(state,
+    steer, ramp, poses, wide, sound, fast, slowest)``."""
+    max_steer, off_road_distance, wide_distance = limits[0], limits[1], limits[2]
+    e_lat, e_heading = obs[OBS_E_LAT], obs[OBS_E_HEADING]
+    steer, ramp = steer_hold(wanted, previous, has_previous, max_steer, dt)
+    n = vx.size
+    wide = np.empty(n, np.bool_)
+    for j in range(n):
+        distance = abs(e_lat[j])
+        if distance > off_road_distance:
+            off_road[j] = True
+        wide[j] = distance > wide_distance
+    substeps, slowest = substeps_for(vx, dt, vehicle, limits[4])
+    new = bicycle_step(state, steer, ramp, vx, substeps, dt / substeps, limits[4], vehicle)
+    sound, fast = divergence(new, e_heading, vx, ramp, limits[5], limits[6], limits[7])
+    return new, steer, ramp, poses(new, limits[3]), wide, sound, fast, slowest
+
+
 def compile_seconds() -> dict:
     """Seconds the kernels took to get ready in this process, ``{"kernels_ready_s": s}``:
     each one loaded from the on-disk cache, or compiled (the first time on a machine) and
@@ -619,10 +658,13 @@ def warm_up() -> None:
     from controllers.registry import make_controller
     from latcosim import vehicle
     from latcosim.channel import Information
+    from latcosim.geometry import Curve
     from latcosim.path import DesiredPath
 
-    u = np.linspace(0.0, 2.0 * np.pi, 100, endpoint=False)
-    path = DesiredPath.from_polyline(50.0 * np.cos(u), 50.0 * np.sin(u), True)
+    l = np.arange(0.0, 100.0 * np.pi, 0.2)
+    u = l / 50.0
+    path = DesiredPath(Curve(l, 50.0 * np.cos(u), 50.0 * np.sin(u), u + 0.5 * np.pi,
+                             np.full(len(l), 0.02)), True)
     p = vehicle.BicycleParameters()
     path.at(np.array([1.0]))
     path.project(np.array([50.0]), np.array([0.0]), np.array([0.0]))
@@ -642,6 +684,10 @@ def warm_up() -> None:
             state = vehicle.step(state, steer, vx, 0.01, p, ramp)
             divergence(state, rows[OBS_E_HEADING], vx, ramp, 1.5, 30.0, 10.0)
             poses(state, p.cg_to_front_bumper)
+            limits = np.array([p.max_steer, 10.0, 1.6, p.cg_to_front_bumper, 1.0, 1.5, 30.0,
+                               10.0])
+            advance(state, rows, command.steer, steer, True, vx, 0.01, vehicle.vehicle_row(p),
+                    limits, np.zeros(3, np.bool_))
             l = rows[OBS_L]
     error_rates(l, l, l, l, l, l)
     feedforward_gains(np.ones(6), l, 0.5, math.nan)

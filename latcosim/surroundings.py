@@ -82,16 +82,23 @@ class Surroundings:
         self.teleported: set[str] = set()
         self.sensing = config.controller.strategy == "ff" and (
             config.sensing.occlusion or config.sensing.range > 0.0)
+        self.outsiders = bool(config.traffic or config.cut_ins or config.road.sumocfg)
+        """Vehicles outside the platoon may be on the road (traffic, cut-ins, a scenario's
+        demand, other groups: set by :class:`latcosim.group.Group`); without them no vehicle
+        can hide a predecessor and :meth:`visible` asks SUMO nothing."""
         self.contact_steps = max(1, round(CONTACT_INTERVAL / config.simulation.step))
         self.contacts = ContactIntervals(gap=1.5 * self.contact_steps * config.simulation.step)
         self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def check_contacts(self, sim: Simulation, t: float, l: np.ndarray, x_front: np.ndarray,
-                       y_front: np.ndarray, psi: np.ndarray, others: bool) -> None:
+                       y_front: np.ndarray, psi: np.ndarray, others: bool,
+                       peers: tuple | None = None) -> None:
         """Contacts of the platoon's bodies (front bumpers ``x_front, y_front`` [m], headings
         ``psi`` [rad]) with each other and, with ``others``, with every vehicle SUMO has
-        within :data:`NEARBY_RADIUS` (see :meth:`Simulation.watch_nearby`): oriented
-        rectangles, separating-axis test; each overlap feeds :attr:`contacts`."""
+        within :data:`NEARBY_RADIUS` (see :meth:`Simulation.watch_nearby`), or with the
+        ``peers`` given (``(ids, x_front, y_front, psi, length, width)`` of other groups'
+        vehicles, from latcosim's own poses) within that radius: oriented rectangles,
+        separating-axis test; each overlap feeds :attr:`contacts`."""
         ids, p = self.ids, self.config.vehicle
         length, width = p.length, p.width
         cx, cy = body_centre(x_front, y_front, psi, length)
@@ -108,6 +115,8 @@ class Surroundings:
                 for i, j, d in zip(a[depth > 0.0], b[depth > 0.0], depth[depth > 0.0]):
                     # One contact per pair, under the member further back.
                     self.contacts.seen(t, float(l[j]), ids[j], ids[i], float(d))
+        if peers is not None:
+            self._peer_contacts(t, l, x_front, y_front, cx, cy, psi, peers)
         if others:
             members = set(ids)
             found = [(k, other, *body) for k, vid in enumerate(ids)
@@ -123,6 +132,21 @@ class Surroundings:
                     self.contacts.seen(t, float(l[k[m]]), ids[k[m]], found[m][1],
                                        float(depth[m]))
         self.contacts.close_stale(t)
+
+    def _peer_contacts(self, t, l, x_front, y_front, cx, cy, psi, peers) -> None:
+        """:meth:`check_contacts` with the bodies ``peers`` of other groups' vehicles."""
+        ids, p = self.ids, self.config.vehicle
+        names, ox, oy, opsi, olength, owidth = peers
+        near = np.hypot(ox[None, :] - x_front[:, None], oy[None, :] - y_front[:, None]) \
+            < NEARBY_RADIUS
+        if not near.any():
+            return
+        k, m = np.nonzero(near)
+        ocx, ocy = body_centre(ox[m], oy[m], opsi[m], olength[m])
+        depth = overlap_depth(cx[k], cy[k], psi[k], p.length, p.width,
+                              ocx, ocy, opsi[m], olength[m], owidth[m])
+        for i in np.flatnonzero(depth > 0.0):
+            self.contacts.seen(t, float(l[k[i]]), ids[k[i]], names[m[i]], float(depth[i]))
 
     def clearance(self, sim: Simulation, width: float, length: float) -> None:
         """Lateral clearance [m] of each platoon vehicle to other vehicles alongside it
@@ -159,7 +183,7 @@ class Surroundings:
         seen = np.ones(len(self.ids), bool)
         if c.range > 0.0:
             seen[1:] = np.hypot(np.diff(x), np.diff(y)) <= c.range
-        if c.occlusion:
+        if c.occlusion and self.outsiders:
             # Hidden only by a vehicle outside the platoon that is nearer than the predecessor.
             members = set(self.ids)
             distance = np.hypot(np.diff(x), np.diff(y))

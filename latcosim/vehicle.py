@@ -269,12 +269,21 @@ def step(state: np.ndarray, delta: np.ndarray, vx: np.ndarray, dt: float, p: Bic
     state = kernels.bicycle_step(state, np.asarray(delta, dtype=float), rate, vx, n, dt / n,
                                  MIN_DYNAMIC_SPEED, vehicle_row(p))
     if slowest < FULL_DYNAMIC_SPEED:
-        slow = vx < FULL_DYNAMIC_SPEED
-        rate = np.broadcast_to(steer_rate, delta.shape)[slow]
-        kinematic = _kinematic_step(start_state[slow], delta[slow], rate, vx[slow], dt, p)
-        w = np.clip((vx[slow] - MIN_DYNAMIC_SPEED) / (FULL_DYNAMIC_SPEED - MIN_DYNAMIC_SPEED),
-                    0.0, 1.0)[:, None]
-        state[slow] = w * state[slow] + (1.0 - w) * kinematic
+        state = blend_slow(state, start_state, delta, steer_rate, vx, dt, p)
+    return state
+
+
+def blend_slow(state: np.ndarray, start_state: np.ndarray, delta: np.ndarray, steer_rate,
+               vx: np.ndarray, dt: float, p: BicycleParameters) -> np.ndarray:
+    """:func:`step`'s low-speed part: below :data:`FULL_DYNAMIC_SPEED` the new ``state`` of
+    the dynamic model blends into the kinematic model's step from ``start_state`` (alone
+    below :data:`MIN_DYNAMIC_SPEED`); modifies and returns ``state``."""
+    slow = vx < FULL_DYNAMIC_SPEED
+    rate = np.broadcast_to(steer_rate, delta.shape)[slow]
+    kinematic = _kinematic_step(start_state[slow], delta[slow], rate, vx[slow], dt, p)
+    w = np.clip((vx[slow] - MIN_DYNAMIC_SPEED) / (FULL_DYNAMIC_SPEED - MIN_DYNAMIC_SPEED),
+                0.0, 1.0)[:, None]
+    state[slow] = w * state[slow] + (1.0 - w) * kinematic
     return state
 
 

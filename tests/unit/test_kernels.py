@@ -179,3 +179,39 @@ def test_recorded_path_search_from_the_pointer_finds_the_full_searchs_segment():
         b = full.project_rows(fx, fy, psi)
         np.testing.assert_array_equal(a, b)
         np.testing.assert_array_equal(local.pointer, full.pointer)
+
+
+def test_the_fused_step_matches_the_numpy_hold_step_and_poses():
+    """:func:`latcosim.kernels.advance` (the loop's steps 3-4 in one call) against the
+    steering hold, the numpy bicycle step and the pose formulas."""
+    rng = np.random.default_rng(8)
+    p = vehicle.BicycleParameters()
+    n = 50
+    state = np.column_stack((rng.uniform(-100, 100, n), rng.uniform(-100, 100, n),
+                             rng.uniform(-4, 4, n), rng.normal(0, 0.5, n), rng.normal(0, 0.3, n)))
+    vx = rng.uniform(3.0, 35.0, n)
+    rows = np.zeros((kernels.OBS_ROWS, n))
+    rows[kernels.OBS_E_LAT] = rng.normal(0.0, 2.0, n)
+    rows[kernels.OBS_E_HEADING] = rng.normal(0.0, 0.2, n)
+    wanted, previous = rng.uniform(-0.7, 0.7, n), rng.uniform(-0.5, 0.5, n)
+    limits = np.array([p.max_steer, 3.0, 1.6, p.cg_to_front_bumper, vehicle.MIN_DYNAMIC_SPEED,
+                       0.5 * np.pi, 30.0, 10.0])
+    off_road = np.zeros(n, bool)
+    new, steer, ramp, poses, wide, sound, fast, slowest = kernels.advance(
+        state, rows, wanted, previous, True, vx, 0.01, vehicle.vehicle_row(p), limits, off_road)
+    clipped = np.clip(wanted, -p.max_steer, p.max_steer)
+    end = np.clip(2.0 * clipped - previous, -p.max_steer, p.max_steer)
+    np.testing.assert_array_equal(steer, clipped)
+    np.testing.assert_allclose(ramp, (end - clipped) / 0.01, rtol=0, atol=TOL)
+    want = ref_vehicle.step(state, clipped, vx, 0.01, p, (end - clipped) / 0.01)
+    np.testing.assert_allclose(new, want, rtol=0, atol=TOL)
+    xf, yf = ref_vehicle.front_bumper(want, p)
+    np.testing.assert_allclose(poses[0], xf, rtol=0, atol=TOL)
+    np.testing.assert_allclose(poses[1], yf, rtol=0, atol=TOL)
+    np.testing.assert_allclose(poses[2], ref_vehicle.sumo_angle(want[:, 2]), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(off_road, np.abs(rows[kernels.OBS_E_LAT]) > 3.0)
+    np.testing.assert_array_equal(wide, np.abs(rows[kernels.OBS_E_LAT]) > 1.6)
+    assert slowest == vx.min()
+    assert fast == bool(np.abs(ramp).max() > 10.0)
+    assert sound == bool(np.abs(rows[kernels.OBS_E_HEADING]).max() <= 0.5 * np.pi
+                         and (np.abs(want[:, 4]) * np.maximum(vx, 3.0)).max() <= 30.0)
