@@ -21,7 +21,14 @@ from controllers.base import Observation
 from controllers.feedback_feedforward import FeedbackFeedforward
 from controllers.gains import ControllerGains, feedforward_gain
 from controllers.learn_from_predecessor import LearnFromPredecessor
-from latcosim.channel import Channel, ChannelConfig, Information, SensingConfig, Sensor
+from latcosim.channel import (
+    Channel,
+    ChannelConfig,
+    Information,
+    SensingConfig,
+    Sensor,
+    channel_warnings,
+)
 from latcosim.v2v import MessageBuffers
 from latcosim.vehicle import BicycleParameters
 
@@ -186,7 +193,8 @@ def test_infeasible_loss_and_burst_are_rejected(loss, burst):
         ChannelConfig(loss=loss, burst=burst)
 
 
-@pytest.mark.parametrize(("loss", "burst"), [(0.6, 2.0), (2.0 / 3.0 - 1e-9, 2.0)])
+@pytest.mark.parametrize(("loss", "burst"), [(0.6, 2.0), (2.0 / 3.0 - 1e-9, 2.0),
+                                            (0.75, 3.0)])  # 0.75 (1 + 3) = 3 exactly
 def test_loss_and_burst_at_the_feasible_limit_are_honoured(loss, burst):
     lost = loss_pattern(ChannelConfig(loss=loss, burst=burst), ROWS, 5000, seed=2)
     assert lost.mean() == pytest.approx(loss, abs=0.02)
@@ -278,7 +286,8 @@ def send_times(rate: float, t0: float = 0.0, duration: float = 10.0) -> np.ndarr
 
 
 @pytest.mark.parametrize(("rate", "count"), [(10.0, 100), (30.0, 300), (7.0, 70),
-                                             (0.0, 1000), (100.0, 1000), (250.0, 1000)])
+                                             (0.0, 1000), (100.0, 1000), (250.0, 1000),
+                                             (1.0, 10), (0.5, 5)])
 def test_rate_limits_the_messages_per_second(rate, count):
     times = send_times(rate)
     assert len(times) == count
@@ -428,7 +437,8 @@ def test_lfp_ideal_channel_equals_a_channel_that_sends_every_step():
 
 
 # -- the sensor ------------------------------------------------------------------------------
-@pytest.mark.parametrize(("position", "heading"), [(0.1, 0.01), (0.5, 0.0), (0.0, 0.02)])
+@pytest.mark.parametrize(("position", "heading"), [(0.1, 0.01), (0.5, 0.0), (0.0, 0.02),
+                                                  (1.0, 0.0), (0.0, 1.0)])
 def test_sensor_noise_is_gaussian_with_the_configured_std(position, heading):
     rows, samples = 8, 5000
     sensor = Sensor(SensingConfig(position_noise=position, heading_noise=heading), rows, seed=1)
@@ -447,8 +457,11 @@ def test_sensor_noise_is_gaussian_with_the_configured_std(position, heading):
         assert abs(e.mean()) < 4.0 * std / np.sqrt(n)
         assert abs(e.var() / std**2 - 1.0) < 4.0 * np.sqrt(2.0 / (n - 1))
         assert stats.kstest(e / std, "norm").pvalue > 0.01
-    if position > 0.0:  # independent axes
-        assert abs(np.corrcoef(err[:, 0].ravel(), err[:, 1].ravel())[0, 1]) < 4.0 / np.sqrt(n)
+    # Independent axes (every pair whose noise is on).
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        if min((position, position, heading)[i], (position, position, heading)[j]) > 0.0:
+            corr = np.corrcoef(err[:, i].ravel(), err[:, j].ravel())[0, 1]
+            assert abs(corr) < 4.0 / np.sqrt(n)
 
 
 def test_sensor_without_noise_returns_the_true_pose():
@@ -551,3 +564,132 @@ def test_removing_a_link_drops_its_messages_in_flight_and_keeps_the_others():
         expected = [(float(old), float(k)) for k in range(10) if alive[k][old]]
         assert got[row] == expected
     assert not channel.pending
+
+
+# -- ranges, the run's time limit and the warnings -------------------------------------------
+@pytest.mark.parametrize(("make", "key", "high", "message"), [
+    (ChannelConfig, "delay", 10.0, "v2v.delay must be in [0, 10] s"),
+    (ChannelConfig, "jitter", 10.0, "v2v.jitter must be in [0, 10] s"),
+    (ChannelConfig, "burst", 1000.0, "v2v.burst must be in [1, 1000] messages"),
+    (ChannelConfig, "rate", 1e4, "v2v.rate must be in [0, 10000] Hz (0: every step)"),
+    (SensingConfig, "position_noise", 10.0, "sensing.position_noise must be in [0, 10] m"),
+    (SensingConfig, "heading_noise", 3.1416, "sensing.heading_noise must be in [0, 3.1416] rad"),
+    (SensingConfig, "range", 1e5, "sensing.range must be in [0, 100000] m (0: unlimited)"),
+])
+def test_config_upper_bounds_are_inclusive_and_named(make, key, high, message):
+    assert getattr(make(**{key: high}), key) == high
+    with pytest.raises(ValueError) as raised:
+        make(**{key: high * (1.0 + 1e-9)})
+    assert str(raised.value).startswith(message)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"loss": -0.01}, "v2v.loss must be in [0, 1), got -0.01"),
+    ({"loss": 1.0}, "v2v.loss must be in [0, 1), got 1.0"),
+    ({"delay": -0.1}, "v2v.delay and v2v.jitter must not be negative [s]"),
+    ({"jitter": -1e-3}, "v2v.delay and v2v.jitter must not be negative [s]"),
+    ({"burst": 0.99}, "v2v.burst is a mean run length, at least 1, got 0.99"),
+    ({"rate": -1.0}, "v2v.rate must not be negative [Hz]"),
+    ({"loss": 0.8, "burst": 2.0}, ("v2v.loss = 0.8 cannot come in bursts of 2.0: mean bursts "
+                                  "need loss <= burst / (1 + burst)")),
+])
+def test_channel_config_errors_say_what_is_wrong(kwargs, message):
+    with pytest.raises(ValueError) as raised:
+        ChannelConfig(**kwargs)
+    assert str(raised.value) == message
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"position_noise": -0.1}, "sensing noise must not be negative"),
+    ({"heading_noise": -1e-3}, "sensing noise must not be negative"),
+    ({"range": -5.0}, "sensing.range must not be negative [m] (0: unlimited)"),
+])
+def test_sensing_config_errors_say_what_is_wrong(kwargs, message):
+    with pytest.raises(ValueError) as raised:
+        SensingConfig(**kwargs)
+    assert str(raised.value) == message
+
+
+def test_the_feasible_burst_limit_is_loss_at_most_burst_over_one_plus_burst():
+    """The limit 2/3 for bursts of 2 is accepted (just below it in floating point), and any
+    loss is accepted for independent losses (burst = 1)."""
+    ChannelConfig(loss=0.6666666, burst=2.0)
+    ChannelConfig(loss=0.99, burst=1.0)
+    with pytest.raises(ValueError):
+        ChannelConfig(loss=0.6667, burst=2.0)
+
+
+def test_messages_arriving_after_the_time_limit_are_never_kept():
+    """horizon = 1 s, delay 0.5 s: a message sent at 0.5 s arrives at the limit and is
+    delivered; with jitter, a message is kept while any of its rows can arrive in time (and
+    those rows are delivered); one whose every row arrives later is not kept."""
+    channel = Channel(ChannelConfig(delay=0.5), 2, seed=0, horizon=1.0)
+    spy = Spy()
+    channel.transmit(0.5, np.array([1.0, 2.0]), {"u": np.array([3.0, 4.0])})
+    channel.transmit(0.5 + 1e-6, np.array([1.5, 2.5]), {"u": np.array([5.0, 6.0])})
+    assert len(channel.pending) == 1 and channel.sent == 4
+    deliver(channel, spy, 1.0)
+    assert len(spy.calls) == 1 and not channel.pending
+    np.testing.assert_array_equal(spy.calls[0][2]["u"], [3.0, 4.0])
+
+    rows = 64
+    channel = Channel(ChannelConfig(delay=0.5, jitter=0.2), rows, seed=3, horizon=1.0)
+    channel.transmit(0.4, np.zeros(rows), {})  # arrivals in [0.9, 1.1]: some in time
+    assert len(channel.pending) == 1
+    arrival = channel.pending[0][0]
+    assert arrival.min() < 1.0 < arrival.max()
+    channel.transmit(0.81, np.ones(rows), {})  # arrivals in [1.31, 1.51]: none in time
+    assert len(channel.pending) == 1
+    spy = Spy()
+    deliver(channel, spy, 1.0)
+    np.testing.assert_array_equal(spy.calls[0][3], arrival <= 1.0)
+    assert Channel(ChannelConfig(delay=9.0), 1, seed=0).horizon == np.inf
+
+
+def test_rate_restarts_its_schedule_from_a_late_first_message():
+    """Rate 10 Hz, the first message at t = 0.1 s (exactly one period late): the schedule
+    restarts there, the next messages at 0.2, 0.3, ... s."""
+    channel = Channel(ChannelConfig(rate=10.0), 1, seed=0)
+    times = []
+    for k in range(10, 60):
+        before = channel.sent
+        channel.transmit(k / 100.0, np.zeros(1), {})
+        if channel.sent > before:
+            times.append(k / 100.0)
+    np.testing.assert_allclose(times, [0.1, 0.2, 0.3, 0.4, 0.5], atol=1e-12)
+
+
+@pytest.mark.parametrize(("v2v", "duration", "found"), [
+    (ChannelConfig(), 60.0, []),
+    (ChannelConfig(delay=0.5, rate=10.0), 60.0, []),
+    (ChannelConfig(delay=10.0), 10.0, [("v2v.delay = 10 s is not shorter than the run's time "
+                                        "limit (10 s): no V2V message arrives")]),
+    (ChannelConfig(delay=10.0), 10.001, []),
+    (ChannelConfig(delay=8.0, rate=0.05), 20.0,
+     [("v2v.rate = 0.05 Hz sends one message in the run's time limit (20 s): LFP followers "
+       "use their fallback almost throughout")]),
+    (ChannelConfig(rate=0.1), 10.0, ["v2v.rate = 0.1 Hz sends one message"]),
+    (ChannelConfig(rate=0.1), 10.5, []),
+    (ChannelConfig(delay=10.0, rate=0.01), 5.0, ["v2v.delay = 10 s"]),  # one, the delay
+])
+def test_channel_warnings_for_settings_that_let_at_most_one_message_arrive(v2v, duration, found):
+    warnings = channel_warnings(v2v, duration)
+    assert len(warnings) == len(found)
+    for text, start in zip(warnings, found):
+        assert text.startswith(start)
+    if found and "delay" in found[0]:
+        assert warnings[0].endswith("LFP followers use their fallback u_l = k_ff kappa "
+                                    "throughout")
+
+
+def test_removing_a_link_before_any_message():
+    """A vehicle that leaves before the first message was sent (bursty channel): the other
+    links go on."""
+    channel = Channel(ChannelConfig(loss=0.3, burst=3.0), 3, seed=5)
+    channel.remove_row(1)
+    assert channel.rows == 2 and len(channel.bad) == 2 and not channel.bad.any()
+    spy = Spy()
+    channel.transmit(0.0, np.array([1.0, 2.0]), {"u": np.array([3.0, 4.0])})
+    deliver(channel, spy, 0.0)
+    assert channel.sent == 2
+    assert sum(mask.sum() for *_, mask in spy.calls) == 2 - channel.lost
