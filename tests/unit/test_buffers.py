@@ -213,3 +213,181 @@ def test_relink_of_the_last_row_keeps_the_others_searching_where_they_were():
     assert list(buffers.pointer) == [pointer]
     values, valid = buffers.receive(np.array([80.0]))
     assert valid.all() and values["u"][0] == pytest.approx(160.0)
+
+
+# -- History against a plain-list model ------------------------------------------------------
+class ListHistory:
+    """Every sample ever appended, per row, in Python lists; the ring keeps the last
+    ``capacity`` of them."""
+
+    def __init__(self, rows, channels, capacity):
+        self.channels, self.capacity = channels, capacity
+        self.rows = [[] for _ in range(rows)]
+
+    def append(self, mask, values):
+        for j, on in enumerate(mask):
+            if on:
+                self.rows[j].append([float(values[c][j]) for c in self.channels])
+
+    def remove_row(self, row):
+        del self.rows[row]
+
+    def bounds(self, j):
+        n = len(self.rows[j])
+        return max(n - self.capacity, 0), max(n - 1, 0)
+
+
+def check_against_model(h: History, model: ListHistory, rng) -> None:
+    rows = len(model.rows)
+    assert h.rows == rows
+    np.testing.assert_array_equal(h.row_numbers, np.arange(rows))
+    np.testing.assert_array_equal(h.count, [len(r) for r in model.rows])
+    if rows:  # (with no rows left, nothing reads it)
+        assert h.filled == all(len(r) > 0 for r in model.rows)
+    for j, samples in enumerate(model.rows):
+        if samples:
+            for k, name in enumerate(model.channels):
+                assert h.last(name)[j] == samples[-1][k]
+        numbers, values = h.stored(j)
+        oldest = max(len(samples) - model.capacity, 0)
+        np.testing.assert_array_equal(numbers, np.arange(oldest, len(samples)))
+        np.testing.assert_array_equal(values.reshape(-1, len(model.channels)),
+                                      np.array(samples[oldest:]).reshape(-1, len(model.channels)))
+    if rows == 0:
+        return
+    # Clipping and windows: plain min/max against each row's stored range.
+    queries = rng.integers(-5, max(len(r) for r in model.rows) + 5, size=(rows, 6))
+    expected = np.array([[min(max(q, model.bounds(j)[0]), model.bounds(j)[1]) for q in row]
+                         for j, row in enumerate(queries)])
+    before = queries.copy()
+    np.testing.assert_array_equal(h.clip(queries), expected)
+    np.testing.assert_array_equal(queries, before)  # not in place unless asked
+    for width in (1, 3, 5, 3):
+        start = rng.integers(-4, max(len(r) for r in model.rows) + 2, size=rows)
+        window = h.window(start, width)
+        assert window.shape == (rows, width)
+        for j in range(rows):
+            lo, hi = model.bounds(j)
+            assert list(window[j]) == [min(max(s, lo), hi) for s in range(start[j], start[j] + width)]
+    # Values at stored sample numbers, one channel and all channels.
+    stored = [j for j in range(rows) if model.rows[j]]
+    if len(stored) < rows:
+        return
+    picks = h.clip(rng.integers(0, max(len(r) for r in model.rows), size=(rows, 4)))
+    every = h.take_all(picks)
+    assert every.shape == (rows, 4, len(model.channels))
+    for k, name in enumerate(model.channels):
+        got = h.take(name, picks)
+        for j in range(rows):
+            want = [model.rows[j][s][k] for s in picks[j]]
+            assert list(got[j]) == want
+            assert list(every[j, :, k]) == want
+
+
+@pytest.mark.parametrize(("rows", "capacity", "p_all", "removals"), [
+    (3, 4, 0.5, (1,)), (4, 8, 0.8, (3, 0)), (1, 2, 0.3, ()), (1, 3, 0.5, (0,)), (5, 16, 0.9, (2, 2, 0)),
+    (2, 1, 0.5, (0,)),
+])
+def test_history_matches_a_plain_list_model(rows, capacity, p_all, removals):
+    """Random appends (all rows, or a random subset), ring wrap-around, rows of different
+    lengths (some empty, some wrapped) and row removals: counts, last values, stored samples,
+    clipping, windows and lookups agree with lists of every sample ever appended."""
+    rng = np.random.default_rng(rows * 100 + capacity)
+    channels = ("a", "b", "c")
+    h, model = History(rows, channels, capacity), ListHistory(rows, channels, capacity)
+    check_against_model(h, model, rng)
+    steps = 6 * capacity + 10
+    remove_at = {steps * (i + 1) // (len(removals) + 1): r for i, r in enumerate(removals)}
+    for step in range(steps):
+        n = len(model.rows)
+        mask = np.ones(n, bool) if rng.random() < p_all else rng.random(n) < 0.5
+        values = {c: rng.normal(size=n) + 10.0 * step for c in channels}
+        h.append(mask, values)
+        model.append(mask, values)
+        check_against_model(h, model, rng)
+        if step in remove_at:
+            h.remove_row(remove_at[step])
+            model.remove_row(remove_at[step])
+            check_against_model(h, model, rng)
+
+
+# -- MessageBuffers against a plain-list model -----------------------------------------------
+@pytest.mark.parametrize(("seed", "spacing", "lead_step", "lags"), [
+    (1, 0.05, (0.0, 0.12), (0.5, 1.5)),   # about one message per step, jumps of ~12
+    (2, 0.05, (0.0, 0.3), (-0.5, 4.0)),   # jumps of up to ~30 messages: the full window
+    (3, 0.2, (-0.1, 0.6), (-1.0, 6.0)),   # senders that stand still or step back
+])
+def test_message_buffers_match_a_plain_list_model(seed, spacing, lead_step, lags):
+    """Senders starting at negative l, moving by random steps (some below the spacing, some
+    backwards), messages delivered to random rows; followers querying at non-decreasing l
+    behind, level with or ahead of their sender (a lag drawn anew every 40 steps; a shorter
+    lag makes the query jump forward by many messages). Kept messages: the first one delivered,
+    then each delivered one at least ``spacing`` beyond the last kept; values are np.interp
+    over the kept ones, valid only inside their range."""
+    rng = np.random.default_rng(seed)
+    rows = 3
+    buffers = MessageBuffers(rows, ("u", "w"), min_spacing=spacing, history_length=60.0)
+    kept = [[] for _ in range(rows)]  # (l, u, w)
+    l_send = -5.0 - 3.0 * np.arange(rows)
+    query = np.full(rows, -np.inf)
+    checked = invalid = 0
+    for step in range(800):
+        l_send = l_send + rng.uniform(*lead_step, rows)
+        values = {"u": np.sin(l_send) + step, "w": np.cos(3.0 * l_send) - step}
+        delivered = rng.random(rows) < 0.8
+        buffers.send(l_send.copy(), values, delivered if step % 3 else None)
+        for j in range(rows):
+            if (step % 3 == 0 or delivered[j]) and (not kept[j]
+                                                     or l_send[j] >= kept[j][-1][0] + spacing):
+                kept[j].append((l_send[j], values["u"][j], values["w"][j]))
+        if step % 40 == 0:
+            lag = rng.uniform(*lags, rows)
+        query = np.maximum(query, l_send - lag)
+        got, valid = buffers.receive(query.copy())
+        for j in range(rows):
+            ls = [m[0] for m in kept[j]]
+            inside = len(ls) >= 2 and ls[0] <= query[j] <= ls[-1]
+            assert bool(valid[j]) == inside, (step, j)
+            for k, name in ((1, "u"), (2, "w")):
+                want = np.interp(query[j], ls, [m[k] for m in kept[j]]) if inside else 0.0
+                assert got[name][j] == pytest.approx(want, rel=1e-12, abs=1e-9)
+            checked += inside
+            invalid += not inside
+    assert checked > 1000 and invalid > 20
+    np.testing.assert_array_equal(buffers.history.count, [len(k) for k in kept])
+
+
+def test_a_message_exactly_min_spacing_beyond_the_last_kept_is_kept():
+    """Spacings and positions exact in binary: l = 0, 0.25, 0.5 with min_spacing 0.25 are all
+    kept, 0.625 is not (0.125 beyond 0.5), 0.75 is."""
+    buffers = MessageBuffers(1, ("u",), min_spacing=0.25)
+    for l in (0.0, 0.25, 0.5, 0.625, 0.75):
+        buffers.send(np.array([l]), {"u": np.array([4.0 * l])})
+    assert buffers.history.count[0] == 4
+    np.testing.assert_array_equal(buffers.history.stored(0)[1][:, 0], [0.0, 0.25, 0.5, 0.75])
+
+
+def test_two_relinks_renumber_the_rows_still_to_be_searched_again():
+    """Five receivers; row 3 is relocated (its follower now farther back), then row 1 is
+    dropped before any query: old row 3 is now row 2 and is still searched again from all its
+    messages; the others continue where they were."""
+    buffers = MessageBuffers(5, ("u",), min_spacing=0.05)
+    sent_l, sent_u = [], []
+    for k in range(500):
+        l = 0.4 * k - 10.0 * np.arange(5)
+        u = np.cos(0.05 * l) + np.arange(5)
+        buffers.send(l, {"u": u})
+        sent_l.append(l)
+        sent_u.append(u)
+        if k > 2:
+            buffers.receive(l - 15.0)
+    sent_l, sent_u = np.array(sent_l), np.array(sent_u)
+    buffers.relink(4, 3)   # receiver 5 leaves; row 3 now serves a follower far back
+    buffers.relink(1, None)
+    assert len(buffers.pointer) == 3
+    query = np.array([184.0, 170.0, 20.0])  # rows: old 0, old 2, old 3 (far back)
+    values, valid = buffers.receive(query)
+    assert valid.all()
+    for row, old in enumerate((0, 2, 3)):
+        assert values["u"][row] == pytest.approx(
+            np.interp(query[row], sent_l[:, old], sent_u[:, old]), rel=1e-12)
