@@ -83,6 +83,59 @@ def test_controller_gains_validation(kwargs):
         ControllerGains(**kwargs)
 
 
+NON_NEGATIVE = ("look_ahead", "look_ahead_time", "stanley_gain", "stanley_softening",
+                "stanley_yaw_damping", "follower_look_ahead")
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    *[({name: value}, f"controller.{name} must be finite and not negative, got {value}")
+      for name in NON_NEGATIVE for value in (-0.5, float("inf"), float("nan"))],
+    ({"look_ahead": 0.0, "look_ahead_time": 0.0},
+     "controller.look_ahead or controller.look_ahead_time must be positive"),
+    ({"follower_gains": (0.1,)}, "controller.follower_gains needs two finite values [k_y, k_psi]"),
+    ({"follower_gains": (0.1, 0.2, 0.3)},
+     "controller.follower_gains needs two finite values [k_y, k_psi]"),
+    ({"follower_gains": (0.1, float("nan"))},
+     "controller.follower_gains needs two finite values [k_y, k_psi]"),
+    ({"follower_gains": (float("inf"), 0.0)},
+     "controller.follower_gains needs two finite values [k_y, k_psi]"),
+    ({"leader": "lfp"},
+     "controller.leader must be one of ('paper', 'pure_pursuit', 'stanley'), got 'lfp'"),
+    ({"output": "y"}, "controller.output must be one of ('e_lat', 'e'), got 'y'"),
+    ({"k_p": (0.06,)}, "controller.k_p and controller.k_d need two values [e_lat, e_heading]"),
+    ({"k_d": (0.0, 0.08, 0.0)},
+     "controller.k_p and controller.k_d need two values [e_lat, e_heading]"),
+    ({"k_p": (1000.5, 0.96)}, "controller.k_p[0] must be in [-1000, 1000], got 1000.5"),
+    ({"k_p": (0.06, -1001.0)}, "controller.k_p[1] must be in [-1000, 1000], got -1001.0"),
+    ({"k_d": (0.0, 2000.0)}, "controller.k_d[1] must be in [-1000, 1000], got 2000.0"),
+    ({"k_lp": (-1e4,)}, "controller.k_lp[0] must be in [-1000, 1000], got -10000.0"),
+    ({"k_ld": (1e4,)}, "controller.k_ld[0] must be in [-1000, 1000], got 10000.0"),
+    ({"k_ff": 1000.5}, "controller.k_ff must be in [-1000, 1000] m, got 1000.5"),
+    ({"k_lp": (-0.04, 0.0)}, "controller.k_lp needs 1 value(s) for output 'e_lat'"),
+    ({"k_ld": (-0.3, 0.0)}, "controller.k_ld needs 1 value(s) for output 'e_lat'"),
+    ({"output": "e", "k_ld": (-0.3, 0.0)}, "controller.k_lp needs 2 value(s) for output 'e'"),
+    ({"output": "e", "k_lp": (-0.04, 0.0)}, "controller.k_ld needs 2 value(s) for output 'e'"),
+])
+def test_controller_gains_errors_say_what_is_wrong(kwargs, message):
+    with pytest.raises(ValueError) as raised:
+        ControllerGains(**kwargs)
+    assert str(raised.value) == message
+
+
+@pytest.mark.parametrize("kwargs", [
+    *[{name: 0.0} for name in NON_NEGATIVE if name not in ("look_ahead", "look_ahead_time")],
+    {"look_ahead": 0.0}, {"look_ahead_time": 0.0},
+    {"k_p": (1000.0, -1000.0), "k_d": (-1000.0, 1000.0), "k_lp": (1000.0,), "k_ld": (-1000.0,)},
+    {"k_ff": -1000.0}, {"k_ff": 0.0}, {"follower_gains": (-5.0, 3.0)},
+    {"leader": "pure_pursuit"}, {"leader": "stanley"},
+    {"output": "e", "k_lp": (-0.04, 0.0), "k_ld": (-0.3, 0.0)},
+])
+def test_controller_gains_at_their_limits_are_accepted(kwargs):
+    gains = ControllerGains(**kwargs)
+    for name, value in kwargs.items():
+        assert getattr(gains, name) == value
+
+
 def test_controller_gains_defaults_are_table_two():
     g = ControllerGains()
     assert (g.k_p, g.k_d, g.k_lp, g.k_ld) == ((0.06, 0.96), (0.0, 0.08), (-0.04,), (-0.3,))
