@@ -289,8 +289,8 @@ def check_against_model(h: History, model: ListHistory, rng) -> None:
     (2, 1, 0.5, (0,)),
 ])
 def test_history_matches_a_plain_list_model(rows, capacity, p_all, removals):
-    """Random appends (all rows, or a random subset), ring wrap-around, rows of different
-    lengths (some empty, some wrapped) and row removals: counts, last values, stored samples,
+    """Random appends (all rows, or a random subset; at first never the last row), ring
+    wrap-around, rows of different lengths (some empty, some wrapped) and row removals: counts, last values, stored samples,
     clipping, windows and lookups agree with lists of every sample ever appended."""
     rng = np.random.default_rng(rows * 100 + capacity)
     channels = ("a", "b", "c")
@@ -300,7 +300,12 @@ def test_history_matches_a_plain_list_model(rows, capacity, p_all, removals):
     remove_at = {steps * (i + 1) // (len(removals) + 1): r for i, r in enumerate(removals)}
     for step in range(steps):
         n = len(model.rows)
-        mask = np.ones(n, bool) if rng.random() < p_all else rng.random(n) < 0.5
+        if step < capacity + 3 and n > 1:  # row 0 wraps around while the last row is empty
+            mask = np.zeros(n, bool)
+            mask[:-1] = rng.random(n - 1) < 0.5
+            mask[0] = True
+        else:
+            mask = np.ones(n, bool) if rng.random() < p_all else rng.random(n) < 0.5
         values = {c: rng.normal(size=n) + 10.0 * step for c in channels}
         h.append(mask, values)
         model.append(mask, values)
