@@ -10,8 +10,9 @@ import pandas as pd
 import pytest
 
 import latcosim
+import latcosim.api  # a submodule: imported here, not left to another test
 from latcosim.exceptions import LatcosimError
-from tests.integration.conftest import EXPERIMENTS, ROOT
+from tests.integration.conftest import EXPERIMENTS, ROOT, assert_roster, ids
 
 EXAMPLE = EXPERIMENTS / "api" / "notebook_example.py"
 
@@ -55,6 +56,7 @@ def test_run_in_process_from_a_dict_with_overrides(tmp_path):
     run = latcosim.run(data, overrides={"platoon.vehicles": 2, "output.directory": str(quiet),
                                         "output.figures": False})
     assert not quiet.exists()                         # no out: nothing written
+    assert_roster(run, ids(2))
     assert run.directory is None and run.complete
     assert list(run.summary["index"]) == [1, 2]
     # FF: the follower inherits the leader's offsets (ratio above one), not string stable

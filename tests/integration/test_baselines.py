@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from latcosim import cosim
-from tests.integration.conftest import paper_config
+from tests.integration.conftest import assert_roster, ids, paper_config
 
 
 def test_pure_pursuit_vehicles_track_the_path_independently(tmp_path):
@@ -16,8 +16,8 @@ def test_pure_pursuit_vehicles_track_the_path_independently(tmp_path):
     result = cosim.run(paper_config("paper_lfp", "controller.strategy='pure_pursuit'",
                                     "platoon.vehicles=3", "output.figures=false",
                                     f"output.directory='{tmp_path}'"), progress=False)
+    assert_roster(result, ids(3))
     summary = result.summary.sort_values("index")
-    assert len(summary) == 3 and result.meta["complete"]
     np.testing.assert_allclose(summary["ratio_e_lat"].iloc[1:], 1.0, atol=2e-3)
     assert summary["max_abs_e_lat"].iloc[0] > 1.0  # the hairpin, R 7.4 m
     # The measured verdict of ratios 1 +- 2e-3 is a coin toss of the numerics (the lap's
@@ -31,6 +31,7 @@ def test_fiala_tyres_saturate_at_the_hairpin_and_say_so(tmp_path):
                                     "vehicle.tyres='fiala'", "vehicle.friction=0.5",
                                     "platoon.vehicles=3", "output.figures=false",
                                     f"output.directory='{tmp_path}'"), progress=False)
+    assert_roster(result, ids(3))
     events = result.events
     saturation = events[events["kind"] == "tyre_saturation"]
     assert set(saturation["vehicle"]) == set(result.summary["vehicle"])

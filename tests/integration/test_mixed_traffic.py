@@ -104,7 +104,8 @@ def test_removing_the_leader_or_the_last_member(member):
                                     f"removals=[{{time=20.0, member={member}}}]"),
                        progress=False)
     gone = f"v{member}"
-    assert result.meta["left"] == [gone]
+    assert_roster(result, ids(4), left=(gone,), complete=False)     # stopped at 40 s
+    assert "time limit" in result.meta["message"]
     assert list(dict.fromkeys(result.trajectory["vehicle"])) == ids(4)
     left = result.events[result.events["kind"] == "member_left"]
     assert list(left["vehicle"]) == [gone] and left["t"].iloc[0] == pytest.approx(20.0, abs=0.02)
@@ -182,7 +183,8 @@ def test_sensing_range_shorter_than_the_spacing_hides_every_predecessor():
     false throughout, with one sensing_fallback interval; the leader is unaffected."""
     result = cosim.run(paper_config("paper_ff", "platoon.vehicles=3", "sensing.range=5.0",
                                     "simulation.max_time=20"), progress=False)
-    assert result.meta["left"] == []
+    assert_roster(result, ids(3), complete=False)                   # stopped at 20 s
+    assert "time limit" in result.meta["message"]
     log = result.trajectory
     assert list(dict.fromkeys(log["vehicle"])) == ids(3)
     assert not log[log["index"] > 1]["sensing_valid"].any()

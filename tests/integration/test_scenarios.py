@@ -48,7 +48,8 @@ def test_platoon_adopted_by_ids_in_the_given_order():
     config = paper_config("test_track_scenario", "platoon.vehicles=2", "platoon.source=ids",
                           "platoon.ids=['cav1', 'cav3']", "simulation.max_time=120")
     result = cosim.run(config, progress=False)
-    assert result.meta["left"] == []
+    assert_roster(result, ["cav1", "cav3"], complete=False)        # stopped at 120 s
+    assert "time limit" in result.meta["message"]
     assert list(dict.fromkeys(result.trajectory["vehicle"])) == ["cav1", "cav3"]
     assert list(result.trajectory.drop_duplicates("vehicle")["index"]) == [1, 2]
     assert result.meta["config"]["platoon"]["ids"] == ["cav1", "cav3"]
