@@ -13,7 +13,8 @@ import pytest
 
 from latcosim import config as configuration
 from latcosim import contract
-from tests.integration.conftest import EXPERIMENTS, TEST_TRACK
+from latcosim.api import load
+from tests.integration.conftest import EXPERIMENTS, TEST_TRACK, assert_roster
 
 NET = TEST_TRACK / "test_track.net.xml"
 LAP = ("start_straight turn_1 turn_2 back_straight s_bend hairpin_approach hairpin "
@@ -40,6 +41,7 @@ def quick_run(tmp_path_factory):
 def test_quick_run_without_a_config(quick_run):
     result, out = quick_run
     assert result.returncode == 0, result.stderr
+    assert_roster(load(out), ["v1", "v2"])
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is True
     assert meta["left"] == [] and meta["events"] == {}

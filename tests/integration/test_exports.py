@@ -13,7 +13,7 @@ import pytest
 
 import latcosim
 from latcosim.results import Results
-from tests.integration.conftest import EXPERIMENTS
+from tests.integration.conftest import EXPERIMENTS, assert_roster, ids
 
 FCD_ATTRIBUTES = ["id", "x", "y", "angle", "type", "speed", "pos", "lane", "slope"]
 
@@ -24,6 +24,7 @@ def exported(tmp_path_factory):
     run = latcosim.run(EXPERIMENTS / "paper_ff.toml", out=root / "parquet", overrides={
         "platoon.vehicles": 2, "output.format": "parquet", "output.fcd": True,
         "output.figures": False})
+    assert_roster(run, ids(2))
     meta = dict(run.meta, config={**run.meta["config"], "output": {
         **run.meta["config"]["output"], "format": "csv", "fcd": False}})
     Results(run.path, run.trajectory, run.errors, run.summary, meta, run.events).export(

@@ -11,7 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.integration.conftest import EXPERIMENTS
+from latcosim.api import load
+from tests.integration.conftest import EXPERIMENTS, assert_roster, ids
 
 PAPER_LFP = EXPERIMENTS / "paper_lfp.toml"
 CASES = {"lfp/e_lat", "lfp/e", "ff/e_lat", "ff/e"}
@@ -123,6 +124,7 @@ def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("theory_check") / "run"
     result = latcosim("run", PAPER_LFP, "--set", "platoon.vehicles=3", "--out", out, "--quiet")
     assert result.returncode == 0, result.stderr
+    assert_roster(load(out), ids(3))
     return out
 
 
@@ -151,6 +153,7 @@ def test_check_ff_run_where_a_member_left(tmp_path):
     result = latcosim("run", EXPERIMENTS / "paper_ff.toml", "--set", "platoon.vehicles=3",
                       "--set", "removals=[{time = 40.0, member = 2}]", "--out", out, "--quiet")
     assert result.returncode == 0, result.stderr
+    assert_roster(load(out), ids(3), left=("v2",))   # removed by the config: complete
     result = latcosim("check", out)
     assert result.returncode == 0, result.stderr
     assert "None" not in result.stdout and "bound" not in result.stdout.splitlines()[0]
