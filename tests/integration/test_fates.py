@@ -7,7 +7,7 @@ import pytest
 
 from latcosim import cosim
 from latcosim.cli import main
-from tests.integration.conftest import paper_config
+from tests.integration.conftest import assert_roster, ids, paper_config
 
 TELEPORT_REMOVES = ('simulation.sumo_options=["--time-to-teleport", "5", '
                     '"--time-to-teleport.remove", "true"]')
@@ -37,7 +37,7 @@ def test_an_unplanned_loss_breaks_the_chain_no_verdict_and_incomplete(tmp_path, 
 
 def test_without_teleporting_the_same_run_keeps_every_member():
     result = cosim.run(paper_config("urban_lfp", "platoon.vehicles=3"), progress=False)
-    assert result.complete, result.meta["message"]
+    assert_roster(result, ids(3))
     assert [f["fate"] for f in result.meta["members"].values()] == ["finished"] * 3
     assert result.meta["string_stable"] is not None
     assert list(result.summary["vehicle"]) == ["v1", "v2", "v3"]
