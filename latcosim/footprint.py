@@ -11,7 +11,12 @@ through a platoon vehicle that reaches into it.
 :class:`Footprints` finds, every :data:`CHECK_STEPS` steps, the vehicles whose body is
 within :data:`NEAR_MARGIN` of a lane border (from SUMO's lateral offset and lane width) and
 has SUMO re-register their shadow lanes in every step until the next check. Vehicles well
-inside their lane (the paper's runs) cost nothing but the check.
+inside their lane cost nothing but the check. The paper's platoon changes lanes: in
+``paper_lfp_12`` 16 % of the checks find a vehicle near a border. Measured under load in
+``latcosim bench --case paper_12`` (6000 steps, 12 vehicles): the check 163 us per call
+(16 us per step), the requests 17 us per step (1.9 per step), together 1.4 % of latcosim's
+step; in the floor, on and off in alternating 100-step blocks of one run, 44-49 us per step,
+3-5 % of the floor's step, SUMO's own step unchanged within the noise.
 """
 
 from __future__ import annotations
