@@ -12,8 +12,12 @@ ROUTE_CHECK_STEPS = 10
 ROUTE_HORIZON = 4
 """Edges of its planned route a platoon vehicle carries in SUMO at a time. moveToXY matches
 poses to the vehicle's route (keepRoute bit 0), and its cost grows with the route's length:
-a short moving horizon keeps the cost flat, and a route that repeats a lap never holds an
-edge twice, so SUMO cannot jump back to an earlier pass."""
+a short moving horizon keeps the cost flat. SUMO keeps the edges already driven in front of
+a new route, so the route it holds can still come to hold an edge twice and the vehicle's
+place in it jump back a lap; :func:`keep_routes` finds that at its next check (every
+``ROUTE_CHECK_STEPS`` steps) and gives the planned horizon back, counted in
+``route_repairs`` (9 for 3 vehicles over 3 laps of a 5-edge ring,
+``tests/integration/test_route_horizon.py``)."""
 
 
 def keep_routes(sim: Simulation, platoon: Platoon) -> None:
