@@ -172,7 +172,9 @@ class PlatoonConfig:
         Vehicle ids, leader first, for ``source = "ids"``.
     depart : float
         Insertion time [s] for ``source = "insert"``; the scenario runs until then.
-        [0, 86400] (and below ``simulation.max_time`` when that is set).
+        [0, 86400] (and below ``simulation.max_time`` when that is set). With
+        ``traffic.initial`` vehicles the platoon enters one SUMO step after them at the
+        earliest, so those standing where it goes are cleared first.
     car_following : str
         SUMO car-following model of an inserted platoon: Krauss, IDM, ACC or CACC.
     time_gap : float

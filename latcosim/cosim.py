@@ -131,7 +131,13 @@ def run(config: Config, progress: bool = True, sumo_log: Path | None = None) -> 
             horizon = config.simulation.max_time or 3600.0
             add_traffic(sim, config, edges, sim.time() + horizon)
         if config.platoon.source == "insert":
-            sim.run_until(config.platoon.depart)
+            depart = config.platoon.depart
+            if any(flow.initial for flow in config.traffic):
+                # The initial vehicles enter the road in SUMO's first step; the platoon
+                # one step later at the earliest, so those standing where it goes are
+                # on the road to be cleared (formation.clear_insertion_area).
+                depart = max(depart, sim.time() + config.simulation.step)
+            sim.run_until(depart)
             groups = insert_groups(sim, configs, paths, plans)
         else:
             config, ids = adopt_platoon(sim, config)

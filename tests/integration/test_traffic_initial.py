@@ -90,11 +90,6 @@ def test_a_run_among_initial_traffic_keeps_its_roster():
     assert np.isfinite(result.summary["l2_e_lat"]).all()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "finding: initial vehicles and a platoon both at t = 0 on the same road are inserted in "
-    "the same SUMO step, so clear_insertion_area cannot see (and clear) the ones standing "
-    "where the platoon goes; the run ends 'SUMO could not insert v1..': another vehicle is "
-    "in the way. platoon.depart = 0.02 (one step later) clears them and runs."))
 def test_initial_traffic_where_the_platoon_starts_is_cleared_at_t0():
     result = cosim.run(config(PLATOON_ROUTE[:3]), progress=False)
     assert_roster(result, ids(3))
