@@ -174,7 +174,8 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     logged = list(group.platoon.events) + group.surroundings.contacts.finish()
     fallback, saturation = {}, {}
     for k, vid in enumerate(recorder.ids):
-        stream = VehicleEvents(vid, lane_width, config.vehicle.width, config.simulation.step)
+        stream = VehicleEvents(vid, lane_width, config.vehicle.width,
+                                config.simulation.control_period)
         for log in recorder.frames([], inputs, PIECE_STEPS, [k]):
             stream.feed(log)
         rows, seconds = stream.finish()
@@ -182,7 +183,7 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
         for kind, value in seconds.items():
             fallback.setdefault(kind, {})[vid] = value
         if "tyre_usage" in inputs:
-            saturation[vid] = round(stream.saturated * config.simulation.step, 3)
+            saturation[vid] = round(stream.saturated * config.simulation.control_period, 3)
     events = events_table(logged, pd.DataFrame(), lane_width, config.vehicle.width)
     numbers = recorder.labels.get("platoon", np.ones(len(recorder.ids), int))
     events["platoon"] = events["vehicle"].map(dict(zip(recorder.ids, numbers.tolist()))

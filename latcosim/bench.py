@@ -213,11 +213,15 @@ def run_floor(case: Case, file: Path) -> dict:
 
 def time_floor(sim, fresh, xf, yf, angle, route) -> float:
     """Seconds plain SUMO takes for the same steps with the same reads and writes."""
-    from latcosim.footprint import CHECK_STEPS
-    from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
+    from latcosim.footprint import CHECK_INTERVAL
+    from latcosim.routes import ROUTE_CHECK_INTERVAL, keep_routes
+    from latcosim.sumo import steps_every
 
     try:
         ids = [v for g in fresh for v in g.ids]
+        step = fresh[0].config.simulation.step
+        check_every = steps_every(CHECK_INTERVAL, step)
+        route_every = steps_every(ROUTE_CHECK_INTERVAL, step)
         start = time.perf_counter()
         for k in range(len(xf)):
             sim.execute_move()
@@ -226,10 +230,10 @@ def time_floor(sim, fresh, xf, yf, angle, route) -> float:
             for g in fresh:
                 g.footprints.register(sim)
             sim.step()
-            if (k + 1) % CHECK_STEPS == 0:
+            if (k + 1) % check_every == 0:
                 for g in fresh:
                     g.footprints.check(sim, g.ids, sim.lanes(g.ids))
-            if (k + 1) % ROUTE_CHECK_STEPS == 0:
+            if (k + 1) % route_every == 0:
                 for g in fresh:
                     keep_routes(sim, g.platoon)
         return time.perf_counter() - start

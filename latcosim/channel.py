@@ -1,6 +1,6 @@
 """Imperfect information: the V2V channel of LFP and the onboard sensor of FF.
 
-Both are deterministic under their seed. A V2V message is sent at ``rate`` (or every step),
+Both are deterministic under their seed. A V2V message is sent at ``rate`` (or every control step),
 lost with probability ``loss`` (independently, or in bursts of mean length ``burst``
 following a two-state Gilbert-Elliott chain), and arrives ``delay + U(0, jitter)`` seconds
 later; a message that arrives after a newer one is dropped (the follower keeps messages in
@@ -33,7 +33,8 @@ class ChannelConfig:
         Mean length of a run of lost messages [messages]; 1 means independent losses;
         [1, 1000].
     rate : float
-        Messages per second [Hz]; 0 sends one every simulation step; [0, 10000].
+        Messages per second [Hz]; 0 sends one every control step
+        (``simulation.control_step``); [0, 10000].
     """
 
     delay: float = 0.0
@@ -54,7 +55,7 @@ class ChannelConfig:
         check_range("v2v.delay", self.delay, 0.0, 10.0, "s")
         check_range("v2v.jitter", self.jitter, 0.0, 10.0, "s")
         check_range("v2v.burst", self.burst, 1.0, 1000.0, "messages")
-        check_range("v2v.rate", self.rate, 0.0, 1e4, "Hz (0: every step)")
+        check_range("v2v.rate", self.rate, 0.0, 1e4, "Hz (0: every control step)")
         if self.burst > 1.0 and self.loss * (1.0 + self.burst) > self.burst:
             raise ValueError(f"v2v.loss = {self.loss} cannot come in bursts of {self.burst}: "
                              "mean bursts need loss <= burst / (1 + burst)")

@@ -293,8 +293,16 @@ class SimulationConfig:
     Attributes
     ----------
     step : float
-        SUMO step and controller period [s], [0.001, 0.1]: the control laws are
-        continuous-time laws sampled every step, and SUMO counts time in milliseconds.
+        SUMO's step [s], [0.001, 0.1]: SUMO's longitudinal move, the pose writes and the
+        surroundings checks happen once a step; SUMO counts time in milliseconds.
+    control_step : float
+        Step [s] of the bicycle model, sensing, V2V and the controllers (the control laws
+        are continuous-time laws sampled every control step), [0.001, 0.1], and
+        ``simulation.step`` a whole multiple of it; 0 (the default): ``simulation.step``,
+        single rate. Below the step (multi-rate, e.g. SUMO at 0.1 s and control at 0.01 s)
+        latcosim integrates the lateral loop over each SUMO step in control steps, with the
+        speed profile of SUMO's own position update, records every control step and writes
+        the pose once per SUMO step (:mod:`latcosim.cosim`).
     seed : int
         SUMO's random seed, 0 .. 2147483647.
     lateral_resolution : float
@@ -336,6 +344,7 @@ class SimulationConfig:
     """
 
     step: float = 0.01
+    control_step: float = 0.0
     seed: int = 42
     lateral_resolution: float = 0.4
     sigma: float = 0.0
@@ -363,6 +372,21 @@ class SimulationConfig:
         if not 0.001 <= self.step <= 0.1:
             raise ValueError(f"simulation.step must be in [0.001, 0.1] s, got {self.step} (the "
                              "control laws are sampled every step; the paper uses 0.01 s)")
+        if self.control_step:
+            check_range("simulation.control_step", self.control_step, 0.001, 0.1,
+                        "s (0: simulation.step)")
+            n = self.step / self.control_step
+            if round(n) < 1 or abs(n - round(n)) > 1e-6 * n:
+                # The longest control step below the one given that divides the step and
+                # prints exactly in six decimals.
+                first = max(math.ceil(n - 1e-6), 1)
+                whole = next((m for m in range(first, first + 1000)
+                              if abs(self.step / m - round(self.step / m, 6)) < 1e-12), first)
+                raise ValueError(
+                    f"simulation.step = {self.step:g} s must be a whole multiple of "
+                    f"simulation.control_step = {self.control_step:g} s: set control_step to "
+                    f"step / n for a whole number n (e.g. {self.step / whole:g} s), or to 0 "
+                    "(single rate)")
         check_range("simulation.seed", self.seed, 0, MAX_INTEGER)
         check_range("simulation.lateral_resolution", self.lateral_resolution, 0.0, 10.0, "m",
                     low_open=True)
@@ -376,6 +400,16 @@ class SimulationConfig:
         if self.max_time < 0.0:
             raise ValueError("simulation.max_time must not be negative")
         check_range("simulation.max_time", self.max_time, 0.0, MAX_TIME, "s (0: derived)")
+
+    @property
+    def control_period(self) -> float:
+        """The control step in effect [s]: ``control_step``, or ``step`` when it is 0."""
+        return self.control_step or self.step
+
+    @property
+    def substeps(self) -> int:
+        """Control steps per SUMO step (1: single rate)."""
+        return max(round(self.step / self.control_period), 1)
 
 
 MAX_GRID_ROWS = 100_000_000

@@ -1,16 +1,30 @@
 """The co-simulation loop: SUMO moves the platoon longitudinally, latcosim laterally.
 
-One step, in this order (it keeps SUMO's longitudinal motion SUMO's):
+One SUMO step (``simulation.step``), in this order (it keeps SUMO's longitudinal motion
+SUMO's):
 
-1. SUMO's longitudinal move (``executeMove``); read each platoon vehicle's new speed vx;
+1. SUMO's longitudinal move (``executeMove``); read each platoon vehicle's new speed vx
+   (and, with control steps below the SUMO step, its acceleration);
 2. project the C.G.s on the desired path: arc length, errors and their rates;
 3. the control law gives the steering angles;
-4. the bicycle model integrates one step with SUMO's vx; the steering angle ramps over the
-   step with the slope of the last two commands (a first-order hold), so the sampled loop
-   follows the paper's continuous-time control law to O(dt^2) instead of lagging dt/2;
+4. the bicycle model integrates one control step (``simulation.control_step``) with SUMO's
+   vx; the steering angle ramps over the step with the slope of the last two commands (a
+   first-order hold), so the sampled loop follows the paper's continuous-time control law
+   to O(dt^2) instead of lagging dt/2;
 5. the poses go back to SUMO (front bumper, exact lateral offset); vehicles near a lane
    border have SUMO re-register the lane beside theirs that their body covers
    (:mod:`latcosim.footprint`), and SUMO ends the step.
+
+Multi-rate (``control_step`` below ``step``): steps 2-4 run ``step / control_step`` times
+per SUMO step, each control step recorded, V2V and sensing at control-step times, and the
+pose at the end of the SUMO step is written once. The speeds of the control steps follow
+SUMO's own position update over the step (:func:`substep_speeds`): with SUMO's default
+(semi-implicit Euler) update a vehicle moves its new speed times the step, so the control
+steps take a ramp of SUMO's acceleration centred on that speed; with the ballistic update
+(``--step-method.ballistic``) it moves the mean of its old and new speeds, so they take
+the ramp from the old speed to the new one. Either way the control steps move the
+vehicle exactly the distance SUMO moved it, and SUMO's car following sees its own
+positions. At ``control_step = step`` the loop is the single-rate loop.
 
 Near a junction (within 5 m of the desired path's crossing of an internal lane) a pose is
 matched to lanes of the vehicle's own route, since there it lies on internal lanes of other
@@ -56,7 +70,7 @@ from latcosim.network import read_network, route_polyline
 from latcosim.path import DesiredPath, read_polyline
 from latcosim.platoon import plan
 from latcosim.results import Results
-from latcosim.sumo import Simulation, VehicleLost
+from latcosim.sumo import Simulation, VehicleLost, steps_every
 from latcosim.surroundings import add_traffic
 
 
@@ -247,18 +261,53 @@ def insert_groups(sim: Simulation, configs: list[Config], paths: list[DesiredPat
     return groups
 
 
+PROGRESS_INTERVAL = 0.1
+"""Time [s] between two updates of the progress bar and two off-road stop checks."""
+
+
+def substep_speeds(vx: np.ndarray, a: np.ndarray, step: float, n: int,
+                   ballistic: bool = False) -> np.ndarray:
+    """The speeds [m/s] of ``n`` control steps over one SUMO step of ``step`` [s], as an
+    ``(n, vehicles)`` array, from SUMO's speeds ``vx`` [m/s] after its move and its
+    accelerations ``a`` [m/s^2] over the step (speed before: ``vx - a step``).
+
+    The speed ramps with slope ``a``, taken at the middle of each control step, so the
+    control steps move a vehicle as far as SUMO's position update did: centred on ``vx``
+    for SUMO's default Euler update (distance ``vx step``), from the old speed to ``vx``
+    for the ballistic one (distance ``(v_old + vx) / 2 step``). A ramp that would dip
+    below zero (a vehicle stopping within the step) gives way to the constant ``vx``
+    (Euler) or to the mean speed (ballistic): same distance, never backwards. ``n = 1``
+    under Euler gives ``vx`` itself, the single-rate loop's speed.
+    """
+    if n == 1 and not ballistic:
+        return vx[None, :].copy()
+    middle = (np.arange(n) + 0.5) * (step / n)
+    shift = middle - (step if ballistic else 0.5 * step)
+    speeds = vx[None, :] + shift[:, None] * a[None, :]
+    if speeds.size and speeds.min() < 0.0:
+        flat = vx - 0.5 * step * a if ballistic else vx
+        backwards = (speeds < 0.0).any(axis=0)
+        speeds[:, backwards] = np.maximum(flat[backwards], 0.0)
+    return speeds
+
+
 def loop(sim: Simulation, groups: list[Group], progress: bool = False,
          max_steps: int | None = None) -> int:
-    """Step until every group reached its plan's end (or for ``max_steps`` steps); returns
-    the number of steps.
+    """Step until every group reached its plan's end (or for ``max_steps`` SUMO steps);
+    returns the number of SUMO steps.
 
-    SUMO is read and written once per step for the vehicles of all groups; each group's
-    lateral work runs vectorised over its vehicles.
+    SUMO is read and written once per SUMO step for the vehicles of all groups; each
+    group's lateral work runs vectorised over its vehicles, once per control step
+    (``simulation.control_step``, see the module's notes on multi-rate).
     """
     config = groups[0].config
+    s = config.simulation
     bar = _progress_bar(progress)
     max_time = max(g.max_time for g in groups)
-    stop_off_road = config.simulation.stop_off_road
+    stop_off_road = s.stop_off_road
+    n, h = s.substeps, s.control_period
+    ballistic = n > 1 and sim.ballistic()
+    every = steps_every(PROGRESS_INTERVAL, s.step)
     active = list(groups)
     ids, bounds = _batch(active)
     steps, t = 0, sim.time()
@@ -276,11 +325,16 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
                     raise
                 ids, bounds = _batch(active)
                 vx = sim.speeds(ids)
+            if n == 1:
+                speeds = vx
+            else:
+                speeds = substep_speeds(vx, sim.accelerations(ids), s.step, n, ballistic)
             if len(active) == 1:
-                xf, yf, angle = active[0].lateral(sim, vx, t)
+                xf, yf, angle = _over_step(active[0], sim, speeds, vx, t, n, h)
                 on_route = active[0].on_route()
             else:
-                poses = [g.lateral(sim, vx[a:b], t) for g, (a, b) in zip(active, bounds)]
+                poses = [_over_step(g, sim, speeds[..., a:b], vx[a:b], t, n, h)
+                         for g, (a, b) in zip(active, bounds)]
                 xf, yf, angle = (np.concatenate(c) for c in zip(*poses))
                 on_route = np.concatenate([np.broadcast_to(g.on_route(), (len(g.ids),))
                                            for g in active])
@@ -294,7 +348,7 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
                 group.after_step(sim, t, steps)
             if steps == max_steps:
                 return steps
-            if steps % 10 == 0:
+            if steps % every == 0:
                 if stop_off_road and any(g.platoon.off_road.any() for g in active):
                     return steps
                 if bar is not None:
@@ -317,6 +371,21 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
     finally:
         if bar is not None:
             bar.close()
+
+
+def _over_step(group: Group, sim: Simulation, speeds: np.ndarray, vx: np.ndarray, t: float,
+               n: int, h: float):
+    """A group's lateral loop over one SUMO step from time ``t`` [s]: ``n`` control steps
+    of ``h`` [s] at ``speeds`` (``vx`` itself when ``n == 1``, else one row per control
+    step); the front-bumper poses at the end of the SUMO step. The group keeps SUMO's
+    speeds ``vx`` [m/s] after the step (for the stall watch and departures)."""
+    if n == 1:
+        return group.lateral(sim, speeds, t)
+    for k in range(n - 1):
+        group.lateral(sim, speeds[k], t + k * h, dt=h)
+    pose = group.lateral(sim, speeds[n - 1], t + (n - 1) * h, dt=h)
+    group.vx = vx
+    return pose
 
 
 def _batch(groups: list[Group]) -> tuple[list[str], list[tuple[int, int]]]:

@@ -8,7 +8,7 @@ not update the shadow lane while the vehicle stays on its lane (see
 :data:`latcosim.sumo.SUBLANE_NUDGE`), so traffic on the neighbouring lane would drive
 through a platoon vehicle that reaches into it.
 
-:class:`Footprints` finds, every :data:`CHECK_STEPS` steps, the vehicles whose body is
+:class:`Footprints` finds, every :data:`CHECK_INTERVAL`, the vehicles whose body is
 within :data:`NEAR_MARGIN` of a lane border (from SUMO's lateral offset and lane width) and
 has SUMO re-register their shadow lanes in every step until the next check. Vehicles well
 inside their lane cost nothing but the check. The paper's platoon changes lanes: in
@@ -25,12 +25,13 @@ import numpy as np
 
 from latcosim.sumo import Simulation
 
-CHECK_STEPS = 10
-"""Every this many steps the vehicles near a lane border are found anew."""
+CHECK_INTERVAL = 0.1
+"""Time [s] between two searches for the vehicles near a lane border (every SUMO step if
+the step is longer; :func:`latcosim.sumo.steps_every`)."""
 
 NEAR_MARGIN = 0.5
 """Body side to lane border [m] below which a vehicle's shadow lane is kept up to date:
-covers a lateral speed of 5 m/s between two checks (0.1 s at the default step)."""
+covers a lateral speed of 5 m/s between two checks (:data:`CHECK_INTERVAL`)."""
 
 
 def near_border(offset: np.ndarray, lane_width: np.ndarray, vehicle_width: float,

@@ -1,9 +1,9 @@
 """One group of platoons during a run: its desired path, model state, controller, log.
 
-The co-simulation loop (:mod:`latcosim.cosim`) calls, every step, :meth:`Group.lateral` for
-steps 2-4 of the loop (project on the desired path, control law, bicycle model) with the
-speeds SUMO gave the group's vehicles, writes the poses it returns for all groups at once,
-and then calls :meth:`Group.after_step`.
+The co-simulation loop (:mod:`latcosim.cosim`) calls, every control step, :meth:`Group.lateral`
+for steps 2-4 of the loop (project on the desired path, control law, bicycle model) with the
+speeds SUMO gave the group's vehicles, writes the poses it returns for all groups at once
+after the last control step of a SUMO step, and then calls :meth:`Group.after_step`.
 """
 
 from __future__ import annotations
@@ -16,14 +16,14 @@ from latcosim import fates, kernels, vehicle
 from latcosim.channel import Information
 from latcosim.config import Config
 from latcosim.exceptions import LatcosimError
-from latcosim.footprint import CHECK_STEPS, Footprints
+from latcosim.footprint import CHECK_INTERVAL, Footprints
 from latcosim.path import DesiredPath
 from latcosim.platoon import Plan, Platoon
 from latcosim.recorder import Recorder
-from latcosim.routes import ROUTE_CHECK_STEPS, keep_routes
+from latcosim.routes import ROUTE_CHECK_INTERVAL, keep_routes
 from latcosim.speed_cap import SpeedCap
 from latcosim.stall import Stalled, StallWatch
-from latcosim.sumo import Simulation, VehicleLost
+from latcosim.sumo import Simulation, VehicleLost, steps_every
 from latcosim.surroundings import NEARBY_RADIUS, Surroundings
 
 HALF_PI = 0.5 * np.pi
@@ -55,7 +55,10 @@ STEER_RATE_LIMIT = 10.0
 :data:`CHATTER_STEPS` steps, is an oscillating (sampled-unstable) loop."""
 
 CHATTER_STEPS = 50
-"""Steps in a row beyond :data:`STEER_RATE_LIMIT` that end the run."""
+"""Control steps in a row beyond :data:`STEER_RATE_LIMIT` that end the run."""
+
+OFF_LANE_TIME = 1.0
+"""A vehicle off every SUMO lane at the lane checks of this long [s] is off the road."""
 
 
 class Diverged(LatcosimError):
@@ -140,6 +143,13 @@ class Group:
                                  vehicle.MIN_DYNAMIC_SPEED, HALF_PI,
                                  LATERAL_ACCELERATION_LIMIT, STEER_RATE_LIMIT])
         """The limits :func:`latcosim.kernels.advance` takes."""
+        self.check_every = steps_every(CHECK_INTERVAL, s.step)
+        """SUMO steps between two lane, footprint, clearance and stall checks."""
+        self.route_every = steps_every(ROUTE_CHECK_INTERVAL, s.step)
+        """SUMO steps between two route-horizon updates."""
+        self.off_lane_checks = max(1, int(np.ceil(OFF_LANE_TIME / (self.check_every * s.step)
+                                                  - 1e-9)))
+        """Lane checks in a row off SUMO's lanes that make a vehicle off the road."""
 
     @property
     def watch_others(self) -> bool:
@@ -176,12 +186,13 @@ class Group:
         """SUMO ids of the group's vehicles still in the run, leader first."""
         return self.platoon.ids
 
-    def lateral(self, sim: Simulation, vx: np.ndarray, t: float):
-        """Steps 2-4 of the loop for SUMO's speeds ``vx`` [m/s] at time ``t`` [s]: errors,
-        steering, one step of the bicycle model; records the step and returns the new
-        front-bumper poses ``(x, y, SUMO angle)``. The per-vehicle arithmetic runs in the
+    def lateral(self, sim: Simulation, vx: np.ndarray, t: float, dt: float | None = None):
+        """Steps 2-4 of the loop for the speeds ``vx`` [m/s] SUMO gives over the control step
+        from time ``t`` [s]: errors, steering, one control step ``dt`` [s] (default
+        ``simulation.control_step``) of the bicycle model; records the step and returns the
+        new front-bumper poses ``(x, y, SUMO angle)``. The per-vehicle arithmetic runs in the
         compiled kernels of :mod:`latcosim.kernels`."""
-        p, dt = self.config.vehicle, self.config.simulation.step
+        p, dt = self.config.vehicle, dt or self.config.simulation.control_period
         platoon = self.platoon
         self.vx = vx
         state = platoon.state
@@ -281,12 +292,16 @@ class Group:
         raise Diverged(f"vehicle {vid} diverged at t = {t:.2f} s ({reason}); the run stops "
                        "before SUMO gets the pose: check the speed against the path's "
                        "curvature, the controller gains (controller.k_p, k_d, k_lp, k_ld) and "
-                       "simulation.step")
+                       "simulation.control_step")
 
     def after_step(self, sim: Simulation, t: float, steps: int) -> None:
-        """Checks after SUMO's step: surroundings every step; clearance (with traffic or
-        cut-ins), cut-ins from the traffic, vehicles off SUMO's lanes and vehicles near a lane
-        border (:mod:`latcosim.footprint`) every 10 steps; the route horizon."""
+        """Checks after SUMO's step (``steps`` SUMO steps so far): surroundings every step;
+        contacts every :data:`latcosim.surroundings.CONTACT_INTERVAL`; clearance (with
+        traffic or cut-ins), cut-ins from the traffic, vehicles off SUMO's lanes, vehicles
+        near a lane border (:mod:`latcosim.footprint`) and stalls every
+        :data:`latcosim.footprint.CHECK_INTERVAL`; the route horizon every
+        :data:`latcosim.routes.ROUTE_CHECK_INTERVAL` (each every SUMO step if it is
+        longer)."""
         platoon = self.platoon
         self.surroundings.step(sim, t, platoon.l)
         if steps % self.surroundings.contact_steps == 0:
@@ -295,7 +310,7 @@ class Group:
             peers = self.peer_bodies() if self.watch_others and not by_sumo else None
             self.surroundings.check_contacts(sim, t, platoon.l, xf, yf,
                                              platoon.state[:, vehicle.PSI], by_sumo, peers)
-        if steps % CHECK_STEPS == 0:
+        if steps % self.check_every == 0:
             if self.neighbours:
                 self.surroundings.clearance(sim, self.config.vehicle.width,
                                             self.config.vehicle.length)
@@ -306,10 +321,10 @@ class Group:
             lost = np.array([lane == "" for lane in lanes])
             platoon.off_lane += lost
             # Off SUMO's lanes for a whole second: off the road.
-            platoon.off_road |= platoon.off_lane_run(lost) >= 10
+            platoon.off_road |= platoon.off_lane_run(lost) >= self.off_lane_checks
             if self.vx is not None:
                 self.check_stall(sim, t)
-        if steps % ROUTE_CHECK_STEPS == 0:
+        if steps % self.route_every == 0:
             keep_routes(sim, platoon)
 
     def _others_by_sumo(self, sim: Simulation, steps: int) -> bool:

@@ -5,8 +5,9 @@ from __future__ import annotations
 from latcosim.platoon import Platoon
 from latcosim.sumo import Simulation
 
-ROUTE_CHECK_STEPS = 10
-"""Every this many steps (0.1 s at the default step) the SUMO routes are checked."""
+ROUTE_CHECK_INTERVAL = 0.1
+"""Time [s] between two checks of the SUMO routes (every SUMO step if the step is longer;
+:func:`latcosim.sumo.steps_every`)."""
 
 
 ROUTE_HORIZON = 4

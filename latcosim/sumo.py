@@ -66,6 +66,12 @@ QUIET = (("no-step-log", "true"), ("duration-log.disable", "true"), ("no-warning
 """SUMO options that keep the console quiet."""
 
 
+def steps_every(interval: float, step: float) -> int:
+    """SUMO steps of ``step`` [s] between two checks meant every ``interval`` [s]: the
+    nearest whole number, at least one (every step when the step is longer)."""
+    return max(1, round(interval / step))
+
+
 class VehicleLost(LatcosimError):
     """A platoon vehicle is no longer in the simulation (``vehicle``: its id)."""
 
@@ -520,6 +526,18 @@ class Simulation:
             raise VehicleLost(
                 f"platoon vehicle {', '.join(lost)} left the simulation at t = "
                 f"{self.time():.2f} s (it arrived, collided or was removed)", lost[0]) from None
+
+    def accelerations(self, ids: list[str]) -> np.ndarray:
+        """Each vehicle's acceleration [m/s^2] in SUMO's last longitudinal move: its speed
+        change over the step divided by the step."""
+        get = self._vehicle.getAcceleration
+        return np.fromiter(map(get, ids), dtype=float, count=len(ids))
+
+    def ballistic(self) -> bool:
+        """SUMO moves positions by the ballistic update (``--step-method.ballistic``: the
+        mean of the speeds before and after the step, times the step) rather than its
+        default semi-implicit Euler update (the speed after the step, times the step)."""
+        return str(self._simulation.getOption("step-method.ballistic")).lower() == "true"
 
     def max_speeds(self, ids: list[str]) -> np.ndarray:
         """Each vehicle's own maximum speed [m/s] (its type's, unless set per vehicle)."""

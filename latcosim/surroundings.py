@@ -15,7 +15,7 @@ from latcosim.config import Config
 from latcosim.events import ContactIntervals
 from latcosim.exceptions import LatcosimError
 from latcosim.rectangles import body_centre, overlap_depth, reach
-from latcosim.sumo import Simulation
+from latcosim.sumo import Simulation, steps_every
 
 SENSING_LOOKAHEAD = 250.0
 """How far ahead [m] SUMO is asked for a follower's leader when checking occlusion."""
@@ -86,9 +86,10 @@ class Surroundings:
         """Vehicles outside the platoon may be on the road (traffic, cut-ins, a scenario's
         demand, other groups: set by :class:`latcosim.group.Group`); without them no vehicle
         can hide a predecessor and :meth:`visible` asks SUMO nothing."""
-        self.contact_steps = max(1, round(CONTACT_INTERVAL / config.simulation.step))
+        self.contact_steps = steps_every(CONTACT_INTERVAL, config.simulation.step)
         self.contacts = ContactIntervals(gap=1.5 * self.contact_steps * config.simulation.step)
         self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._leaders: tuple[float, list[tuple[str, float]]] | None = None
 
     def check_contacts(self, sim: Simulation, t: float, l: np.ndarray, x_front: np.ndarray,
                        y_front: np.ndarray, psi: np.ndarray, others: bool,
@@ -187,10 +188,20 @@ class Surroundings:
             # Hidden only by a vehicle outside the platoon that is nearer than the predecessor.
             members = set(self.ids)
             distance = np.hypot(np.diff(x), np.diff(y))
-            leaders = sim.leaders(self.ids[1:], SENSING_LOOKAHEAD)
+            leaders = self._leaders_now(sim)
             seen[1:] &= np.array([lead in members or lead == "" or gap >= d
                                   for (lead, gap), d in zip(leaders, distance)])
         return seen
+
+    def _leaders_now(self, sim: Simulation) -> list[tuple[str, float]]:
+        """SUMO's leader of each follower (:meth:`Simulation.leaders`), read once per SUMO
+        step: the control steps within a SUMO step share it (SUMO's lanes only change when
+        SUMO steps)."""
+        now = sim.time()
+        if self._leaders is None or self._leaders[0] != now or \
+                len(self._leaders[1]) != len(self.ids) - 1:
+            self._leaders = (now, sim.leaders(self.ids[1:], SENSING_LOOKAHEAD))
+        return self._leaders[1]
 
     def step(self, sim: Simulation, t: float, l: np.ndarray) -> None:
         """Collisions of platoon members in the last step, and cut-ins that are due."""

@@ -15,8 +15,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from latcosim.footprint import CHECK_STEPS, Footprints
-from latcosim.sumo import Simulation
+from latcosim.footprint import CHECK_INTERVAL, Footprints
+from latcosim.sumo import Simulation, steps_every
 
 STEP = 0.01
 LANE = 3.2
@@ -37,6 +37,9 @@ def two_lanes(tmp_path_factory):
                     "-e", str(folder / "r.edg.xml"), "-o", str(net),
                     "--no-turnarounds", "true"], check=True, capture_output=True)
     return net
+
+
+CHECK_EVERY = steps_every(CHECK_INTERVAL, STEP)
 
 
 def _start(net, follower: str, steered: bool = True):
@@ -113,7 +116,7 @@ def coupled(net, follower: str, offsets: np.ndarray, register: bool = True):
             if register:
                 footprints.register(sim)
             sim.step()
-            if (k + 1) % CHECK_STEPS == 0:
+            if (k + 1) % CHECK_EVERY == 0:
                 footprints.check(sim, ["p"], sim.lanes(["p"]))
             s, g = _observe(sim, sumo)
             speed.append(s)
@@ -207,7 +210,7 @@ def test_an_overlap_is_one_contact_interval_with_its_peak(two_lanes):
             t = sim.time()
             overlap.append(p.width / 2 + 1.275 - (sumo.vehicle.getPosition("t")[1] - centre - offset))
             surroundings.step(sim, t, np.array([x]))
-            if (k + 1) % CHECK_STEPS == 0:
+            if (k + 1) % CHECK_EVERY == 0:
                 footprints.check(sim, ["p"], sim.lanes(["p"]))
             if (k + 1) % surroundings.contact_steps == 0:
                 surroundings.check_contacts(sim, t, np.array([x]), np.array([x]),

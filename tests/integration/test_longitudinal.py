@@ -13,10 +13,10 @@ from latcosim.sumo import Simulation
 from tests.integration.conftest import assert_roster, ids
 
 
-def _setup(net, **road):
+def _setup(net, simulation=None, **road):
     data = {"road": {"net": str(net), "route": ["a", "b", "c"], **road},
             "platoon": {"vehicles": 3, "speed": 10.0, "spacing": 20.0, "start": 0.0},
-            "controller": {"strategy": "lfp"}}
+            "controller": {"strategy": "lfp"}, "simulation": simulation or {}}
     config = configuration.load(data, net.parent)
     path = cosim.build_path(config)
     return config, path, plan(path, config.platoon, config.vehicle.length)
@@ -24,11 +24,22 @@ def _setup(net, **road):
 
 def _start(config):
     s = config.simulation
-    return Simulation(config.road.net, s.step, s.seed, s.lateral_resolution)
+    return Simulation(config.road.net, s.step, s.seed, s.lateral_resolution,
+                      extra=list(s.sumo_options))
 
 
-def test_speed_and_odometer_match_an_unperturbed_run(straight_net):
-    config, path, plan_ = _setup(straight_net)
+@pytest.mark.parametrize("rates", [
+    {}, {"step": 0.1, "control_step": 0.01},
+    {"step": 0.1, "control_step": 0.01, "sumo_options": ["--step-method.ballistic", "true"]}],
+    ids=["single_rate", "sumo_0.1_control_0.01", "ballistic_sumo_0.1_control_0.01"])
+def test_speed_and_odometer_match_an_unperturbed_run(straight_net, rates):
+    """SUMO's speeds and distances under co-simulation are those of plain SUMO at the same
+    SUMO step: at single rate, and with ten control steps per 0.1 s SUMO step (whose
+    speeds, recorded per control step, average to SUMO's speed of their SUMO step: the
+    distance SUMO's Euler update moves), also under SUMO's ballistic update (they average
+    to the mean of SUMO's speeds before and after the step)."""
+    config, path, plan_ = _setup(straight_net, rates)
+    n = config.simulation.substeps
     sim = _start(config)
     try:
         group, = cosim.insert_groups(sim, [config], [path], [plan_])
@@ -39,6 +50,13 @@ def test_speed_and_odometer_match_an_unperturbed_run(straight_net):
     finally:
         sim.close()
     speed = recorder.column("speed")
+    x = recorder.column("x")
+    ballistic = "--step-method.ballistic" in config.simulation.sumo_options
+    if n > 1:
+        # One row per SUMO step: the mean speed of its control steps, where its last began.
+        rows = speed.shape[0] // n
+        speed = speed[:rows * n].reshape(rows, n, -1).mean(axis=1)
+        x = x[n - 1::n]
 
     sim = _start(config)
     try:
@@ -51,6 +69,10 @@ def test_speed_and_odometer_match_an_unperturbed_run(straight_net):
     finally:
         sim.close()
     plain = np.array(plain)
+    if ballistic:
+        # The distance of a ballistic step: the mean of the speeds before and after it.
+        before = np.vstack([np.full((1, plain.shape[1]), config.platoon.speed), plain[:-1]])
+        plain = 0.5 * (plain + before)
 
     # The road's 6 m/s section makes SUMO brake and accelerate the platoon: a real test.
     assert speed.min() < 6.5 and speed.max() > 9.5
@@ -58,9 +80,9 @@ def test_speed_and_odometer_match_an_unperturbed_run(straight_net):
     # lane end, moveToXY places it 1 mm short (SUMO keeps a POSITION_EPS), which shifts its
     # follower's speed by < 1e-3 m/s for a few steps.
     exact = np.all(np.abs(speed - plain) < 1e-9, axis=1)
-    front = recorder.column("x")[:, 0] + config.vehicle.cg_to_front_bumper
+    front = x[:, 0] + config.vehicle.cg_to_front_bumper
     before_first_lane_end = front < 399.9
-    assert before_first_lane_end.sum() > 3000
+    assert before_first_lane_end.sum() > 3000 / n
     assert exact[before_first_lane_end].all()
     np.testing.assert_allclose(speed, plain, atol=1e-3)
     np.testing.assert_allclose(odometer, plain_odometer, atol=1e-2)

@@ -26,7 +26,8 @@ import pytest
 from latcosim import config as configuration
 from latcosim import cosim
 from latcosim import group as group_module
-from latcosim.routes import ROUTE_CHECK_STEPS, ROUTE_HORIZON, keep_routes
+from latcosim.routes import ROUTE_CHECK_INTERVAL, ROUTE_HORIZON, keep_routes
+from latcosim.sumo import steps_every
 from tests.integration.conftest import assert_roster, ids
 
 RADIUS = 40.0
@@ -89,9 +90,11 @@ def test_three_laps_keep_a_short_moving_route_and_drive_the_planned_edges(ring, 
     trajectory = result.trajectory
     for vid in ids(3):
         checks = seen[vid]
-        # A check every ROUTE_CHECK_STEPS steps over the whole run.
+        # A check every ROUTE_CHECK_INTERVAL (0.1 s: 5 steps of 0.02 s) over the whole run.
         rows = trajectory[trajectory["vehicle"] == vid]
-        assert len(checks) == pytest.approx(len(rows) / ROUTE_CHECK_STEPS, abs=2)
+        every = steps_every(ROUTE_CHECK_INTERVAL, 0.02)
+        assert every == 5
+        assert len(checks) == pytest.approx(len(rows) / every, abs=2)
         visited = []
         for road, route, index in checks:
             ahead = route[index:]
