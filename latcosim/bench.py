@@ -14,6 +14,13 @@ twice over the same number of steps:
 
 The ratio ``latcosim / floor`` is what latcosim adds to SUMO; the real-time factor is
 simulated over wall-clock time; peak memory is the process's peak resident set during run 1.
+
+Every case runs at one SUMO step (``sumo_step``) and control step (``control_step``). A
+multi-rate case (SUMO at 0.1 s, control at 0.01 s, :mod:`latcosim.cosim`) has a
+single-rate twin in the suite, run in the same bench over the same simulated time:
+``cost_vs_single_rate`` is its wall time per simulated second over the twin's, and
+``norm_max_rel_diff`` the largest relative difference of any vehicle's L2 norms
+(``l2_e_lat``, ``l2_e``, over the part of the path the run covered) against the twin's.
 """
 
 from __future__ import annotations
@@ -41,11 +48,16 @@ def _out() -> str:
     return str(Path(tempfile.gettempdir()) / "latcosim_bench")
 
 
+MULTI_RATE = {"step": 0.1, "control_step": 0.01}
+"""SUMO step and control step [s] of the multi-rate cases."""
+
+
 @dataclass(frozen=True)
 class Case:
     """One benchmark case: a config (raw TOML data with absolute paths, or ``{"file",
-    "overrides"}``) and the number of steps timed (``quick_steps`` with ``--quick``; 0
-    leaves it out); ``floor``: also time the floor."""
+    "overrides"}``) and the number of SUMO steps timed (``quick_steps`` with ``--quick``;
+    0 leaves it out); ``floor``: also time the floor; ``twin``: the single-rate case a
+    multi-rate case is compared with (empty for a single-rate case)."""
 
     name: str
     description: str
@@ -54,6 +66,24 @@ class Case:
     quick_steps: int
     background: int = 0
     floor: bool = True
+    twin: str = ""
+
+
+def multi_rate(twin: Case) -> Case:
+    """The multi-rate twin of a single-rate case: SUMO and control steps of
+    :data:`MULTI_RATE`, over the same simulated time."""
+    data = twin.data
+    if "file" in data:
+        data = {**data, "overrides": [*data["overrides"], *(
+            f"simulation.{key}={value}" for key, value in MULTI_RATE.items())]}
+    else:
+        data = {**data, "simulation": {**data.get("simulation", {}), **MULTI_RATE}}
+    single = 0.01  # the single-rate cases' step [s]
+    scale = single / MULTI_RATE["step"]
+    return Case(f"{twin.name}_multirate", f"{twin.name} with SUMO at {MULTI_RATE['step']:g} s "
+                f"and control at {MULTI_RATE['control_step']:g} s", data,
+                round(twin.steps * scale), round(twin.quick_steps * scale), twin.background,
+                twin.floor, twin=twin.name)
 
 
 def _highway_route() -> list[str]:
@@ -70,9 +100,9 @@ def _traffic(count: int) -> list[dict]:
              "speed_factor": 1.0}] if count else []
 
 
-def _paper(laps: int = 1) -> dict:
+def _paper(laps: int = 1, strategy: str = "lfp") -> dict:
     """The paper's experiment file, with ``laps`` laps."""
-    return {"file": str(ROOT / "experiments" / "paper_lfp_12.toml"),
+    return {"file": str(ROOT / "experiments" / f"paper_{strategy}_12.toml"),
             "overrides": [f"simulation.laps={laps}", f"output.directory='{_out()}'"]}
 
 
@@ -94,11 +124,14 @@ def _highway(vehicles_per_lane: tuple[int, ...], platoon_size: int, background: 
 
 def cases() -> list[Case]:
     """The suite."""
+    paper = Case("paper_12", "the paper's scenario: 12 LFP vehicles on the test track",
+                 _paper(), 6000, 2000)
+    paper_ff = Case("paper_ff_12", "the paper's scenario: 12 FF vehicles on the test track",
+                    _paper(strategy="ff"), 6000, 0)
+    highway = Case("highway_12_background", "12 LFP vehicles on the highway in 500 "
+                   "background vehicles", _highway((1,), 12, 500), 3000, 1000, 500)
     return [
-        Case("paper_12", "the paper's scenario: 12 LFP vehicles on the test track",
-             _paper(), 6000, 2000),
-        Case("highway_12_background", "12 LFP vehicles on the highway in 500 background "
-             "vehicles", _highway((1,), 12, 500), 3000, 1000, 500),
+        paper, multi_rate(paper), paper_ff, multi_rate(paper_ff), highway, multi_rate(highway),
         Case("highway_200", "20 platoons of 10 LFP vehicles on the highway's three lanes",
              _highway((7, 7, 6), 10, 0), 3000, 1000),
         Case("highway_200_background", "20 platoons of 10 in 500 background vehicles",
@@ -145,8 +178,8 @@ def _start(case: Case):
 
 
 def run_case(case: Case, steps: int) -> dict:
-    """Time latcosim for ``steps`` steps of ``case`` in this process; saves the poses it
-    wrote for the floor."""
+    """Time latcosim for ``steps`` SUMO steps of ``case`` in this process; saves the poses
+    it wrote for the floor."""
     from latcosim import cosim, kernels, vehicle
     from latcosim.assembly import assemble
 
@@ -168,27 +201,36 @@ def run_case(case: Case, steps: int) -> dict:
     rows = sum(g.recorder.steps * len(g.recorder.ids) for g in groups) + sum(
         len(part) for part in results._errors.parts())
     us = seconds / done * 1e6
+    s = config.simulation
     row = {
         "name": case.name, "description": case.description,
         "vehicles": int(sum(len(g.recorder.ids) for g in groups)),
         "background": case.background, "present_at_start": present, "steps": done,
+        "sumo_step": s.step, "control_step": s.control_period,
         "latcosim_us_per_step": round(us, 1), "floor_us_per_step": None, "ratio": None,
-        "realtime_factor": round(config.simulation.step / (us * 1e-6), 2),
+        "realtime_factor": round(s.step / (us * 1e-6), 2),
+        "wall_s_per_simulated_s": round(us * 1e-6 / s.step, 5),
         "peak_rss_mb": round(rss, 1), "peak_rss_loop_mb": round(loop_rss, 1),
         "export_rows": rows, "export_s": round(export_seconds, 2),
-        "sumo_step": config.simulation.step,
-        "control_step": getattr(config.simulation, "control_step", None) or config.simulation.step,
     }
+    if case.twin or any(c.twin == case.name for c in cases()):
+        file = Path(config.output.directory) / f"{case.name}_errors.npz"
+        np.savez(file, **{f"{v}:{c}": g.recorder.column(c)[:, k]
+                          for g in groups for k, v in enumerate(g.recorder.ids)
+                          for c in ("l", "e_lat", "e_heading")})
+        row["errors"] = str(file)
     if not case.floor:
         return row
-    # The poses latcosim wrote, step by step, as SUMO front-bumper poses.
+    # The poses latcosim wrote, SUMO step by SUMO step, as SUMO front-bumper poses: the
+    # state at the start of the next SUMO step (its first control step's row).
+    n = s.substeps
     p = config.vehicle
     poses = []
     for g in groups:
-        x, y, psi = (g.recorder.column(c) for c in ("x", "y", "heading"))
-        x, y, psi = (np.roll(a, -1, axis=0)[: done - 1] for a in (x, y, psi))
-        # Route matching as the loop chose it: near junctions, from each step's arc length.
-        l = g.recorder.column("l")[: done - 1]
+        x, y, psi = (g.recorder.column(c)[n::n][: done - 1] for c in ("x", "y", "heading"))
+        # Route matching as the loop chose it: near junctions, from the arc length of each
+        # SUMO step's last control step.
+        l = g.recorder.column("l")[n - 1::n][: len(x)]
         rows = []
         for step_l in l:
             g.platoon.l = step_l
@@ -212,20 +254,24 @@ def run_floor(case: Case, file: Path) -> dict:
 
 
 def time_floor(sim, fresh, xf, yf, angle, route) -> float:
-    """Seconds plain SUMO takes for the same steps with the same reads and writes."""
+    """Seconds plain SUMO takes for the same steps with the same reads and writes (the
+    accelerations too, at multi-rate)."""
     from latcosim.footprint import CHECK_INTERVAL
     from latcosim.routes import ROUTE_CHECK_INTERVAL, keep_routes
     from latcosim.sumo import steps_every
 
     try:
         ids = [v for g in fresh for v in g.ids]
-        step = fresh[0].config.simulation.step
-        check_every = steps_every(CHECK_INTERVAL, step)
-        route_every = steps_every(ROUTE_CHECK_INTERVAL, step)
+        s = fresh[0].config.simulation
+        check_every = steps_every(CHECK_INTERVAL, s.step)
+        route_every = steps_every(ROUTE_CHECK_INTERVAL, s.step)
+        accelerations = s.substeps > 1
         start = time.perf_counter()
         for k in range(len(xf)):
             sim.execute_move()
             sim.speeds(ids)
+            if accelerations:
+                sim.accelerations(ids)
             sim.move(ids, xf[k], yf[k], angle[k], on_route=route[k])
             for g in fresh:
                 g.footprints.register(sim)
@@ -239,6 +285,40 @@ def time_floor(sim, fresh, xf, yf, angle, route) -> float:
         return time.perf_counter() - start
     finally:
         sim.close()
+
+
+def norm_difference(file: Path, twin: Path, spacing: float = 0.1) -> float | None:
+    """The largest relative difference of any vehicle's L2 norms (``l2_e_lat`` and ``l2_e``,
+    :mod:`latcosim.metrics`) against its twin's, both over the arc length [m] both runs
+    covered, on a grid of ``spacing`` [m] (from the recorded ``l, e_lat, e_heading`` of
+    :func:`run_case`); None without a vehicle in common."""
+    from latcosim.metrics import l2_norm
+
+    mine, theirs = np.load(file), np.load(twin)
+    worst = None
+    for vid in sorted({key.split(":")[0] for key in mine.files} & {
+            key.split(":")[0] for key in theirs.files}):
+        logs = []
+        for data in (mine, theirs):
+            l, e_lat, e_heading = (data[f"{vid}:{c}"] for c in ("l", "e_lat", "e_heading"))
+            keep = np.isfinite(l)
+            keep[keep] &= np.concatenate(([True], np.diff(l[keep]) > 0.0))
+            logs.append((l[keep], e_lat[keep], e_heading[keep]))
+        low = max(log[0][0] for log in logs if len(log[0]))
+        high = min(log[0][-1] for log in logs if len(log[0]))
+        if not all(len(log[0]) for log in logs) or high - low < 10.0 * spacing:
+            continue
+        grid = np.arange(low, high, spacing)
+        norms = []
+        for l, e_lat, e_heading in logs:
+            lat, heading = np.interp(grid, l, e_lat), np.interp(grid, l, e_heading)
+            norms.append(np.array([l2_norm(lat, grid),
+                                   np.hypot(l2_norm(lat, grid), l2_norm(heading, grid))]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            relative = np.abs(norms[0] - norms[1]) / np.abs(norms[1])
+        if np.isfinite(relative).any():
+            worst = max(worst or 0.0, float(np.nanmax(relative)))
+    return worst
 
 
 def machine() -> dict:
@@ -271,21 +351,27 @@ def kernel_seconds() -> dict:
 
 
 def run_suite(quick: bool, out: Path | None, only: list[str] | None = None) -> dict:
-    """Run every case in its own process; prints the table, returns (and writes) the JSON."""
-    chosen = [c for c in cases() if (c.quick_steps if quick else c.steps)
-              and (not only or c.name in only)]
+    """Run every case in its own process; prints the table, returns (and writes) the JSON.
+    A multi-rate case chosen by ``only`` brings its single-rate twin along."""
+    suite = cases()
+    wanted = set(only or [])
+    wanted |= {c.twin for c in suite if c.name in wanted and c.twin}
+    chosen = [c for c in suite if (c.quick_steps if quick else c.steps)
+              and (not only or c.name in wanted)]
     figures = {"machine": machine(), "quick": quick, **kernel_seconds(), "cases": []}
     print(f"kernels: compiled in {figures['kernel_compile_s']} s once per machine, "
           f"loaded from the cache in {figures['kernel_load_s']} s per process")
-    print(f"{'case':<24}{'vehicles':>9}{'backgr.':>8}{'latcosim':>11}{'floor':>9}"
-          f"{'ratio':>7}{'x real':>8}{'peak MB':>9}")
+    print(f"{'case':<33}{'vehicles':>9}{'backgr.':>8}{'SUMO/ctrl [s]':>15}{'latcosim':>11}"
+          f"{'floor':>9}{'ratio':>7}{'x real':>8}{'vs single':>10}{'norm diff':>10}"
+          f"{'peak MB':>9}")
+    done: dict[str, dict] = {}
     for case in chosen:
         steps = case.quick_steps if quick else case.steps
         result = subprocess.run([sys.executable, "-m", "latcosim.bench", case.name, str(steps)],
                                 check=False, capture_output=True, text=True)
         if result.returncode != 0:
             tail = (result.stderr.strip().splitlines() or ["no output"])[-1]
-            print(f"{case.name:<24} failed: {tail}")
+            print(f"{case.name:<33} failed: {tail}")
             figures["cases"].append({"name": case.name, "error": tail})
             continue
         row = json.loads(result.stdout.strip().splitlines()[-1])
@@ -295,18 +381,38 @@ def run_suite(quick: bool, out: Path | None, only: list[str] | None = None) -> d
                                      poses], check=False, capture_output=True, text=True)
             if result.returncode != 0:
                 tail = (result.stderr.strip().splitlines() or ["no output"])[-1]
-                print(f"{case.name:<24} floor failed: {tail}")
+                print(f"{case.name:<33} floor failed: {tail}")
                 figures["cases"].append({"name": case.name, "error": tail})
                 continue
             row.update(json.loads(result.stdout.strip().splitlines()[-1]))
             row["ratio"] = round(row["latcosim_us_per_step"] / row["floor_us_per_step"], 3)
             Path(poses).unlink(missing_ok=True)
+        errors = row.pop("errors", None)
+        done[case.name] = {"row": row, "errors": errors}
+        if case.twin:
+            twin = done.get(case.twin)
+            row["single_rate_case"] = case.twin
+            row["cost_vs_single_rate"] = None if twin is None else round(
+                row["wall_s_per_simulated_s"] / twin["row"]["wall_s_per_simulated_s"], 3)
+            difference = None if twin is None or not (errors and twin["errors"]) else \
+                norm_difference(Path(errors), Path(twin["errors"]))
+            row["norm_max_rel_diff"] = None if difference is None else float(
+                f"{difference:.3g}")
         figures["cases"].append(row)
         floor = (f"{row['floor_us_per_step']:>7.0f}us{row['ratio']:>7.2f}"
                  if row["ratio"] is not None else f"{'-':>9}{'-':>7}")
-        print(f"{row['name']:<24}{row['vehicles']:>9}{row['background']:>8}"
+        cost = row.get("cost_vs_single_rate")
+        difference = row.get("norm_max_rel_diff")
+        rates = f"{row['sumo_step']:g}/{row['control_step']:g}"
+        print(f"{row['name']:<33}{row['vehicles']:>9}{row['background']:>8}{rates:>15}"
               f"{row['latcosim_us_per_step']:>9.0f}us{floor}"
-              f"{row['realtime_factor']:>8.1f}{row['peak_rss_mb']:>9.0f}")
+              f"{row['realtime_factor']:>8.1f}"
+              f"{('-' if cost is None else f'{cost:.3f}'):>10}"
+              f"{('-' if difference is None else f'{difference:.1e}'):>10}"
+              f"{row['peak_rss_mb']:>9.0f}")
+    for entry in done.values():
+        if entry["errors"]:
+            Path(entry["errors"]).unlink(missing_ok=True)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(figures, indent=2) + "\n")
