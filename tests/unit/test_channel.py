@@ -571,7 +571,7 @@ def test_removing_a_link_drops_its_messages_in_flight_and_keeps_the_others():
     (ChannelConfig, "delay", 10.0, "v2v.delay must be in [0, 10] s"),
     (ChannelConfig, "jitter", 10.0, "v2v.jitter must be in [0, 10] s"),
     (ChannelConfig, "burst", 1000.0, "v2v.burst must be in [1, 1000] messages"),
-    (ChannelConfig, "rate", 1e4, "v2v.rate must be in [0, 10000] Hz (0: every step)"),
+    (ChannelConfig, "rate", 1e4, "v2v.rate must be in [0, 10000] Hz (0: every control step)"),
     (SensingConfig, "position_noise", 10.0, "sensing.position_noise must be in [0, 10] m"),
     (SensingConfig, "heading_noise", 3.1416, "sensing.heading_noise must be in [0, 3.1416] rad"),
     (SensingConfig, "range", 1e5, "sensing.range must be in [0, 100000] m (0: unlimited)"),
