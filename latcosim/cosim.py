@@ -24,7 +24,9 @@ steps take a ramp of SUMO's acceleration centred on that speed; with the ballist
 (``--step-method.ballistic``) it moves the mean of its old and new speeds, so they take
 the ramp from the old speed to the new one. Either way the control steps move the
 vehicle exactly the distance SUMO moved it, and SUMO's car following sees its own
-positions. At ``control_step = step`` the loop is the single-rate loop.
+positions. At ``control_step = step`` the loop is the single-rate loop (under the
+ballistic update its one control step takes the mean speed over the step, so that it too
+moves SUMO's distance; under Euler it takes SUMO's speed itself, as it always did).
 
 Near a junction (within 5 m of the desired path's crossing of an internal lane) a pose is
 matched to lanes of the vehicle's own route, since there it lies on internal lanes of other
@@ -306,7 +308,7 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
     max_time = max(g.max_time for g in groups)
     stop_off_road = s.stop_off_road
     n, h = s.substeps, s.control_period
-    ballistic = n > 1 and sim.ballistic()
+    ballistic = sim.ballistic()
     every = steps_every(PROGRESS_INTERVAL, s.step)
     active = list(groups)
     ids, bounds = _batch(active)
@@ -325,10 +327,12 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
                     raise
                 ids, bounds = _batch(active)
                 vx = sim.speeds(ids)
-            if n == 1:
+            if n == 1 and not ballistic:
                 speeds = vx
             else:
                 speeds = substep_speeds(vx, sim.accelerations(ids), s.step, n, ballistic)
+                if n == 1:
+                    speeds = speeds[0]
             if len(active) == 1:
                 xf, yf, angle = _over_step(active[0], sim, speeds, vx, t, n, h)
                 on_route = active[0].on_route()
@@ -376,11 +380,15 @@ def loop(sim: Simulation, groups: list[Group], progress: bool = False,
 def _over_step(group: Group, sim: Simulation, speeds: np.ndarray, vx: np.ndarray, t: float,
                n: int, h: float):
     """A group's lateral loop over one SUMO step from time ``t`` [s]: ``n`` control steps
-    of ``h`` [s] at ``speeds`` (``vx`` itself when ``n == 1``, else one row per control
-    step); the front-bumper poses at the end of the SUMO step. The group keeps SUMO's
-    speeds ``vx`` [m/s] after the step (for the stall watch and departures)."""
+    of ``h`` [s] at ``speeds`` (one speed per vehicle when ``n == 1``: ``vx`` itself under
+    SUMO's Euler update; else one row per control step); the front-bumper poses at the end
+    of the SUMO step. The group keeps SUMO's speeds ``vx`` [m/s] after the step (for the
+    stall watch and departures)."""
     if n == 1:
-        return group.lateral(sim, speeds, t)
+        pose = group.lateral(sim, speeds, t)
+        if speeds is not vx:
+            group.vx = vx
+        return pose
     for k in range(n - 1):
         group.lateral(sim, speeds[k], t + k * h, dt=h)
     pose = group.lateral(sim, speeds[n - 1], t + (n - 1) * h, dt=h)

@@ -30,8 +30,10 @@ def _start(config):
 
 @pytest.mark.parametrize("rates", [
     {}, {"step": 0.1, "control_step": 0.01},
-    {"step": 0.1, "control_step": 0.01, "sumo_options": ["--step-method.ballistic", "true"]}],
-    ids=["single_rate", "sumo_0.1_control_0.01", "ballistic_sumo_0.1_control_0.01"])
+    {"step": 0.1, "control_step": 0.01, "sumo_options": ["--step-method.ballistic", "true"]},
+    {"sumo_options": ["--step-method.ballistic", "true"]}],
+    ids=["single_rate", "sumo_0.1_control_0.01", "ballistic_sumo_0.1_control_0.01",
+         "ballistic_single_rate"])
 def test_speed_and_odometer_match_an_unperturbed_run(straight_net, rates):
     """SUMO's speeds and distances under co-simulation are those of plain SUMO at the same
     SUMO step: at single rate, and with ten control steps per 0.1 s SUMO step (whose
