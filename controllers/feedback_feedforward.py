@@ -52,6 +52,22 @@ class FeedbackFeedforward:
         self.paths.relink(remove, relocate)
         self.sensor.rows -= 1
 
+    def _seed(self, x, y, psi, fx, fy, fpsi) -> None:
+        """The followers' recorded paths before the start: the straight line behind each
+        predecessor where every follower stands close to it (within 5 cm and 10 mrad: a
+        platoon inserted on a straight or a gentle curve, such as the paper's start, 8 mm and
+        0.7 mrad), else the curve from each follower's pose to its predecessor's
+        (:meth:`RecordedPaths.seed_between`; a route that starts in a curve, where the
+        straight puts followers metres off)."""
+        gap = np.hypot(x - fx, y - fy)
+        side = -(fx - x) * np.sin(psi) + (fy - y) * np.cos(psi)
+        turn = np.angle(np.exp(1j * (fpsi - psi)))
+        if np.all(np.abs(side) < 0.05) and np.all(np.abs(turn) < 0.01):
+            self.paths.seed_straight(x, y, psi, float(np.max(gap)) + 20.0, gap)
+        else:
+            self.paths.seed_between(x, y, psi, fx, fy, fpsi)
+        self._seeded = True
+
     def steer(self, obs: Observation) -> Command:
         """Leaders on the desired path, followers on their recorded reference paths
         (:func:`latcosim.kernels.ff_steer`)."""
@@ -62,9 +78,7 @@ class FeedbackFeedforward:
         if chain.rows:
             x, y, psi = obs.x[p], obs.y[p], obs.psi[p]
             if not self._seeded:
-                gap = np.hypot(x - obs.x[f], y - obs.y[f])
-                self.paths.seed_straight(x, y, psi, float(np.max(gap)) + 20.0, gap)
-                self._seeded = True
+                self._seed(x, y, psi, obs.x[f], obs.y[f], obs.psi[f])
             visible = np.ones(chain.rows, bool) if obs.visible is None else obs.visible[f]
             self.paths.record(*self.sensor.sense(x, y, psi), visible)
             sensing = np.ones(n, bool)

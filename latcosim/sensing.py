@@ -79,6 +79,65 @@ class RecordedPaths:
         behind = np.round(np.asarray(follower_distance) / self.min_spacing).astype(np.int64)
         self.pointer = np.maximum(self.history.count - 1 - behind, 0)
 
+    def seed_between(self, x, y, psi, fx, fy, fpsi, back: float = 20.0) -> None:
+        """Fill each path with what the predecessor drove before the start, as far as the
+        follower can tell from the two poses: the cubic Hermite curve from the follower's
+        C.G. pose ``(fx, fy, fpsi)`` to the predecessor's ``(x, y, psi)``, its tangents scaled
+        so that poses on a circular arc give that arc (within 0.1 % of the radius up to a
+        110 degree turn), and behind the follower the straight line along its heading (at
+        least ``back`` [m]). On a route that starts in a curve this places each follower on
+        its recorded path (the straight seed, :meth:`seed_straight`, would put it metres
+        off). Samples are ``min_spacing`` apart counted back from each predecessor, so a
+        row's path does not depend on the other rows; each pointer is at its follower."""
+        x, y, psi = (np.asarray(a, dtype=float) for a in (x, y, psi))
+        fx, fy, fpsi = (np.asarray(a, dtype=float) for a in (fx, fy, fpsi))
+        rows = len(x)
+        curves = [self._hermite(x[r], y[r], psi[r], fx[r], fy[r], fpsi[r]) for r in range(rows)]
+        lengths = np.array([arc[-1] for arc, *_ in curves])
+        n = int(np.ceil((float(np.max(lengths, initial=0.0)) + back) / self.min_spacing))
+        behind = self.min_spacing * np.arange(n, -1, -1)   # distance back from the predecessor
+        columns = np.empty((4, rows, n + 1))
+        for r, (arc, cx, cy, yaw) in enumerate(curves):
+            on_curve = arc[-1] - behind
+            inside = on_curve >= 0.0
+            straight = np.minimum(on_curve, 0.0)
+            columns[0, r] = np.where(inside, np.interp(on_curve, arc, cx),
+                                     fx[r] + straight * np.cos(yaw[0]))
+            columns[1, r] = np.where(inside, np.interp(on_curve, arc, cy),
+                                     fy[r] + straight * np.sin(yaw[0]))
+            columns[2, r] = np.where(inside, np.interp(on_curve, arc, yaw), yaw[0])
+            columns[3, r] = behind[0] - behind
+        for k in range(n + 1):
+            self.history.append(np.ones(rows, bool), {
+                "x": columns[0, :, k], "y": columns[1, :, k], "psi": columns[2, :, k],
+                "s": columns[3, :, k]})
+        start = self.history.count - 1 - n
+        self.pointer = start + n - np.round(lengths / self.min_spacing).astype(np.int64)
+
+    def _hermite(self, x: float, y: float, psi: float, fx: float, fy: float, fpsi: float):
+        """``(arc, x, y, yaw)`` of the Hermite curve of :meth:`seed_between`, finely sampled;
+        yaw unwrapped and ending exactly at ``psi``."""
+        chord = float(np.hypot(x - fx, y - fy))
+        # Tangent length: the chord, scaled so that poses on a circular arc of turn theta
+        # give (almost) that arc: 4 R tan(theta / 4) = chord 2 tan(theta / 4) / sin(theta / 2).
+        theta = abs(float(np.angle(np.exp(1j * (psi - fpsi)))))
+        d = chord * (2 * np.tan(theta / 4) / np.sin(theta / 2) if theta > 1e-9 else 1.0)
+        u = np.linspace(0.0, 1.0, int(np.ceil(4.0 * chord / self.min_spacing)) + 2)
+        h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, \
+            -2 * u**3 + 3 * u**2, u**3 - u**2
+        g00, g10, g01, g11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, \
+            3 * u**2 - 2 * u
+        c0, s0, c1, s1 = np.cos(fpsi), np.sin(fpsi), np.cos(psi), np.sin(psi)
+        cx = h00 * fx + h10 * d * c0 + h01 * x + h11 * d * c1
+        cy = h00 * fy + h10 * d * s0 + h01 * y + h11 * d * s1
+        tx = g00 * fx + g10 * d * c0 + g01 * x + g11 * d * c1
+        ty = g00 * fy + g10 * d * s0 + g01 * y + g11 * d * s1
+        yaw = np.unwrap(np.arctan2(ty, tx))
+        yaw += 2 * np.pi * np.round((psi - yaw[-1]) / (2 * np.pi))
+        yaw[-1] = psi
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(cx), np.diff(cy)))])
+        return arc, cx, cy, yaw
+
     def record(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
                visible: np.ndarray | None = None) -> None:
         """Record the predecessors' sensed poses (arrays over followers), where ``visible``

@@ -396,3 +396,21 @@ def test_two_relinks_renumber_the_rows_still_to_be_searched_again():
     for row, old in enumerate((0, 2, 3)):
         assert values["u"][row] == pytest.approx(
             np.interp(query[row], sent_l[:, old], sent_u[:, old]), rel=1e-12)
+def test_seed_between_places_followers_on_the_arc_they_stand_on():
+    """A platoon inserted on a circle (R 60 m and 20 m, followers 38.65 m behind): the
+    seeded recorded path runs along the arc, so each follower starts on it and stays within
+    2 cm of it as it drives the arc up to its predecessor's start (the straight seed puts
+    the R 20 m follower metres off)."""
+    for radius, tolerance in ((60.0, 1e-3), (20.0, 0.02)):
+        def pose(a, radius=radius):
+            return radius * np.sin(a), radius - radius * np.cos(a), a
+        a0 = np.array([0.3, 1.5])
+        a1 = a0 + 38.65 / radius
+        paths = RecordedPaths(2, min_spacing=0.05, history_length=400.0)
+        paths.seed_between(*pose(a1), *pose(a0))
+        worst = 0.0
+        for f in np.linspace(0.0, 0.98, 200):
+            ref = paths.project(*pose(a0 + f * (a1 - a0)))
+            worst = max(worst, float(np.max(np.abs(ref.e_lat))))
+            np.testing.assert_allclose(ref.e_heading, 0.0, atol=5e-3)
+        assert worst < tolerance, (radius, worst)
