@@ -56,6 +56,8 @@ class Footprints:
         self.vehicle_width = vehicle_width
         self.ids: list[str] = []
         self.directions: list[float] = []
+        self.exit_fits: dict[str, int] = {}
+        """Steps each vehicle was shown to SUMO inside its lane at a junction exit."""
 
     def check(self, sim: Simulation, ids: list[str], lanes: list[str]) -> None:
         """Find the vehicles near a lane border (``lanes``: their SUMO lanes, '' off the
@@ -72,6 +74,10 @@ class Footprints:
         self.directions = [self.directions[k] for k in keep]
 
     def register(self, sim: Simulation) -> None:
-        """This step's shadow-lane registration (after the poses were written)."""
+        """This step's shadow-lane registration (after the poses were written), and the
+        junction exits SUMO would stop an overhanging vehicle at
+        (:meth:`latcosim.sumo.Simulation.fit_junction_exits`, counted in ``exit_fits``)."""
         if self.ids:
             sim.register_footprints(self.ids, self.directions)
+            for vid in sim.fit_junction_exits(self.ids, self.vehicle_width):
+                self.exit_fits[vid] = self.exit_fits.get(vid, 0) + 1

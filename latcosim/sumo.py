@@ -62,6 +62,15 @@ default). They apply to the background traffic too, the least that keeps members
 has no per-vehicle collision action. ``simulation.sumo_options`` may override them (then
 members may be lost: their fate says why)."""
 
+POSITION_EPS = 0.1
+"""SUMO's ``POSITION_EPS`` [m]: a body overhanging its lane by more than this on the last
+internal lane of a junction is stopped at the exit (see :meth:`Simulation.fit_junction_exits`)."""
+
+EXIT_OVERLAP = 0.05
+"""Overhang [m] beyond its lane that SUMO is shown of a platoon vehicle it would stop at a
+junction exit (half of :data:`POSITION_EPS`)."""
+
+
 QUIET = (("no-step-log", "true"), ("duration-log.disable", "true"), ("no-warnings", "true"))
 """SUMO options that keep the console quiet."""
 
@@ -159,6 +168,7 @@ class Simulation:
         self._vehicle = self._sumo.vehicle
         self._simulation = self._sumo.simulation
         self._lane_widths: dict[str, float] = {}
+        self._exit_lanes: dict[str, bool] = {}
         self._watched: set[str] = set()
         self._closed = False
         self.errors: list[str] = []
@@ -451,6 +461,46 @@ class Simulation:
         change = self._vehicle.changeSublane
         for vid, direction in zip(ids, directions):
             change(vid, direction * SUBLANE_NUDGE)
+
+    def fit_junction_exits(self, ids: list[str], width: float) -> list[str]:
+        """Show SUMO the vehicles ``ids`` (body ``width`` [m]) on the last internal lane of a
+        junction inside that lane, where their body overhangs it; returns those shifted.
+
+        SUMO stops a vehicle at a junction's exit when its body overhangs the lane by more
+        than ``POSITION_EPS`` and the next edge has no lane beside for it
+        (``MSVehicle::brakeForOverlap``): a rule for vehicles SUMO steers sideways itself.
+        A platoon vehicle's pose is latcosim's (a desired path rounding a tight corner, an FF
+        follower off the road), so SUMO would stop it there for good: the leader of a bs3d
+        route stood at the exit of ``:34677652_6_0`` 1.4 m right of the lane centre until the
+        time limit. Here its pose in SUMO is moved sideways (along its normal, towards the
+        lane centre) until it overhangs by :data:`EXIT_OVERLAP`, for the steps it is on such a
+        lane overhanging by more than :data:`POSITION_EPS`; latcosim's own pose and every error it records stay as they are."""
+        v, shifted = self._vehicle, []
+        for vid in ids:
+            lane = v.getLaneID(vid)
+            if not lane.startswith(":"):
+                continue
+            exit_lane = self._exit_lanes.get(lane)
+            if exit_lane is None:
+                links = self._sumo.lane.getLinks(lane)
+                exit_lane = self._exit_lanes[lane] = bool(links) and all(
+                    not link[4] for link in links)
+            if not exit_lane:
+                continue
+            offset = v.getLateralLanePosition(vid)
+            overlap = abs(offset) + 0.5 * width - 0.5 * self.lane_widths([lane])[0]
+            if not overlap > POSITION_EPS:
+                continue
+            excess = overlap - EXIT_OVERLAP
+            x, y = v.getPosition(vid)
+            angle = v.getAngle(vid)
+            # Left normal of the heading (SUMO angle: degrees clockwise from north).
+            a = np.radians(angle)
+            toward = -np.sign(offset) * excess
+            v.moveToXY(vid, "", -1, x - toward * np.cos(a), y + toward * np.sin(a), angle,
+                       KEEP_POSE | ON_ROUTE)
+            shifted.append(vid)
+        return shifted
 
     def watch_nearby(self, ids: list[str], radius: float) -> None:
         """Ask SUMO for the vehicles within ``radius`` [m] of each of ``ids`` every step
