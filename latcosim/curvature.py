@@ -69,6 +69,13 @@ linear tyres need ``delta = (a + b) kappa`` at low speed (0.56 rad at kappa_max,
 ``max_steer``), and the feedback needs room to correct errors; at 0.85 the path's
 feed-forward takes 93 % of ``max_steer`` (R >= 5.95 m for the default vehicle)."""
 
+MAX_OFFSET_LANES = 2.0
+"""How far the curvature bound may move the path off the drawn lane centre, in lane widths:
+a corner drawn with R 1.75 m and turned through more than 90 degrees needs the path about
+4 m inside it to reach R 5.95 m (a bs3d junction), which is what a car does across the
+junction's area; beyond two lane widths (a U-turn between the two lanes of a street) the
+bound gives way there and the report says so (``met`` false)."""
+
 DEPARTURE_THRESHOLD = 0.25
 """Offsets of the path from the drawn lane centre above this [m] are listed as places
 where the path leaves the lane centre."""
@@ -293,9 +300,11 @@ def bound_curvature(chord: Chord, lengths: np.ndarray, kappa_max: float,
     fit bridge the corner freely while the drawn lanes either side hold it, so the corner is
     rounded with little offset; where that bridge is still too tight, the stretch widens.
     The curvature is checked every 0.1 m. Returns ``(spline, lengths, bounded, met)``:
-    ``met`` is false if :data:`BOUND_ITERATIONS` refits did not reach the bound, or if
-    reaching it would take the path more than ``max_offset`` [m] off the drawn polyline (a
-    U-turn between adjacent lanes, say): the last fit within ``max_offset`` is kept.
+    ``met`` is false if :data:`BOUND_ITERATIONS` refits did not reach the bound everywhere.
+    A place where reaching it would take the path more than ``max_offset`` [m] off the drawn
+    polyline (a U-turn between adjacent lanes, say) keeps the last smoothing within
+    ``max_offset`` there (``met`` false); the refits go on at every other place, so one
+    corner that cannot be rounded does not leave the others unbounded.
     """
     target = 0.97 * kappa_max
     lengths = np.asarray(lengths, dtype=float)
@@ -303,6 +312,7 @@ def bound_curvature(chord: Chord, lengths: np.ndarray, kappa_max: float,
     spline = fit_spline(chord, float(lengths[0]) if uniform else lengths)
     bounded, met = False, False
     check = np.linspace(0.0, chord.total, int(np.ceil(chord.total / 0.1)) + 1)
+    frozen = np.zeros(len(chord.s), bool)   # places that may not widen (offset too large)
     for iteration in range(BOUND_ITERATIONS + 1):
         fine = np.abs(spline_curvature(spline, check))
         if fine.max() <= kappa_max:
@@ -314,12 +324,27 @@ def bound_curvature(chord: Chord, lengths: np.ndarray, kappa_max: float,
         # The largest curvature within a sample's 0.5 m, at the samples.
         kappa = np.interp(chord.s, check, maximum_filter1d(fine, 7))
         excess = np.minimum(np.maximum(kappa / target, 1.0) ** 2, 3.0)
+        if frozen.any():
+            excess[frozen] = 1.0
+            if not (excess > 1.0).any():
+                break   # what is left over the bound cannot be rounded within max_offset
         reach = np.ceil(0.5 * 1.25**iteration * lengths * excess / FIT_SPACING)
         reach = 2 ** np.ceil(np.log2(np.clip(reach, 1, MAX_REACH / FIT_SPACING))).astype(int)
         wider = np.minimum(lengths * _spread(excess, reach, chord.closed), MAX_SMOOTHING)
+        if frozen.any():
+            wider[frozen] = lengths[frozen]
         candidate = fit_spline(chord, wider)
-        if _deviation(candidate, chord).max() > max_offset:
-            break
+        over = _deviation(candidate, chord) > max_offset
+        if over.any():
+            # Where the wider fit went too far off, and the stretch that widened for it,
+            # keep the present smoothing; retry the others.
+            grew = wider > lengths
+            stretch = _spread(over.astype(float), reach, chord.closed) > 0.0
+            newly = stretch & grew
+            if not newly.any():
+                break
+            frozen |= newly
+            continue
         spline, lengths = candidate, wider
     return spline, lengths, bounded, met
 
@@ -371,8 +396,8 @@ def drivable_curve(x: np.ndarray, y: np.ndarray, closed: bool, *, kappa_max: flo
         :data:`PATH_FRACTION` of it.
     lane_width : float
         Width of the lanes [m]: an offset beyond half of it is outside the lane, and the
-        curvature bound gives way (``met`` false) rather than move the path more than a
-        lane width off the drawn centre.
+        curvature bound gives way (``met`` false) rather than move the path more than
+        :data:`MAX_OFFSET_LANES` lane widths off the drawn centre.
     smoothing_length : float or None
         A fixed base smoothing length [m]; None adapts it to the polyline.
     spacing : float
@@ -389,7 +414,7 @@ def drivable_curve(x: np.ndarray, y: np.ndarray, closed: bool, *, kappa_max: flo
     else:
         lengths = np.full(len(chord.s), float(smoothing_length))
     spline, lengths, bounded, met = bound_curvature(chord, lengths, PATH_FRACTION * kappa_max,
-                                                    max_offset=lane_width)
+                                                    max_offset=MAX_OFFSET_LANES * lane_width)
     curve = sample_spline(spline, chord, spacing)
     u, arc = arc_table(spline, chord, spacing)
     offset = lane_offset(curve, chord, np.interp(curve.l, arc, u))
