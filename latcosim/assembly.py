@@ -62,7 +62,8 @@ def assemble(config: Config, groups: list[Group], complete: bool, message: str,
             "spacing": [g.config.platoon.initial_spacing(g.config.vehicle.length)
                         for g in groups],
             "description": "C.G.s on the desired path, heading along it, vy = r = 0, "
-                           "SUMO speed = platoon.speed; spacing C.G. to C.G. along the path",
+                           "SUMO speed = platoon.speed (at most the lane's limit and the curvature "
+                           "speed cap there); spacing C.G. to C.G. along the path",
         },
         "off_road": [v for g in groups for v, off in zip(g.platoon.ids, g.platoon.off_road)
                      if off],

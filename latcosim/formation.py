@@ -14,6 +14,7 @@ from latcosim.exceptions import LatcosimError
 from latcosim.path import DesiredPath
 from latcosim.platoon import Plan, Platoon, laps_needed, plan_from, vehicle_route
 from latcosim.routes import ROUTE_HORIZON
+from latcosim.speed_cap import SpeedCap
 from latcosim.sumo import Simulation
 
 TYPE_ID = "latcosim_platoon"
@@ -130,6 +131,7 @@ def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
     cleared = clear_insertion_area(sim, xf, yf, config.platoon.initial_spacing(p.length))
     ids = list(ids) if ids is not None else [f"v{i + 1}" for i in range(n)]
     routes = []
+    depart = departure_speeds(config, path, plan_.l0)
     for i, vid in enumerate(ids):
         place = sim.road_position(xf[i], yf[i])
         ahead = 0.0
@@ -143,7 +145,7 @@ def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
         routes.append(tuple(edges))
         # At most the lane's speed limit: SUMO would otherwise raise the vehicle's speed
         # factor to match a faster departure and let it drive above the limits all along.
-        speed = min(config.platoon.speed, sim.lane_speed_limit(place.edge, place.lane))
+        speed = min(float(depart[i]), sim.lane_speed_limit(place.edge, place.lane))
         sim.add_vehicle(vid, edges[:ROUTE_HORIZON], type_id, place.lane, place.pos, speed)
     platoon = Platoon(ids=ids, state=state, l=plan_.l0.astype(float), off_road=np.zeros(n, bool),
                       routes=routes)
@@ -151,6 +153,19 @@ def add_platoon(sim: Simulation, config: Config, path: DesiredPath, plan_: Plan,
         platoon.events.append({"t": sim.time(), "l": float("nan"), "vehicle": vid,
                                "kind": "cleared", "detail": "removed to make room for the platoon"})
     return platoon
+
+
+def departure_speeds(config: Config, path: DesiredPath, l0: np.ndarray) -> np.ndarray:
+    """Each vehicle's departure speed [m/s]: ``platoon.speed``, but at most the curvature
+    speed cap at its start ``l0`` [m] (:mod:`latcosim.speed_cap`, with its preview), so that
+    a platoon inserted just before a tight corner (a route that starts with a turnaround)
+    can take it; ``platoon.speed`` everywhere when the cap is off."""
+    speed = np.full(len(l0), float(config.platoon.speed))
+    cap = config.platoon.max_lateral_acceleration
+    if cap is False:
+        return speed
+    limit = SpeedCap.of_path(path, float(cap), config.platoon.curve_deceleration)
+    return np.minimum(speed, limit.at(np.asarray(l0, dtype=float)))
 
 
 def clear_insertion_area(sim: Simulation, x: np.ndarray, y: np.ndarray, spacing: float):
