@@ -39,9 +39,13 @@ def keep_routes(sim: Simulation, platoon: Platoon) -> None:
             continue
         position = later[0]
         planned = own[position:position + ROUTE_HORIZON]
-        if ahead == planned[:len(ahead)] and position == base:
+        # SUMO's route must hold the whole horizon: one cut short (moveToXY matched an off-road
+        # pose to another edge and back, leaving a one-edge route) would end the vehicle's
+        # trip at that edge's end ("route end"), as it did an FF follower on a bs3d route.
+        whole = tuple(ahead[:len(planned)]) == tuple(planned)
+        if whole and position == base:
             continue
-        if ahead != planned[:len(ahead)]:
+        if not whole:
             platoon.route_repairs += 1
         if sim.restore_route(vid, list(planned)):
             platoon.indices[k] = position
