@@ -70,6 +70,12 @@ EXIT_OVERLAP = 0.05
 """Overhang [m] beyond its lane that SUMO is shown of a platoon vehicle it would stop at a
 junction exit (half of :data:`POSITION_EPS`)."""
 
+EXIT_STOP_SPEED = 1.0
+"""Below this speed [m/s] a platoon vehicle overhanging a junction exit is taken to be held
+there by SUMO, and is shown to SUMO inside its lane (:meth:`Simulation.fit_junction_exits`).
+Faster ones are left to SUMO: it brakes them while they overhang (the paper's FF run: v11,
+0.105 m over at t = 32.9 s, braked from 9.0 to 5.4 m/s and went on once back within 0.1 m)."""
+
 
 QUIET = (("no-step-log", "true"), ("duration-log.disable", "true"), ("no-warnings", "true"))
 """SUMO options that keep the console quiet."""
@@ -472,11 +478,14 @@ class Simulation:
         A platoon vehicle's pose is latcosim's (a desired path rounding a tight corner, an FF
         follower off the road), so SUMO would stop it there for good: the leader of a bs3d
         route stood at the exit of ``:34677652_6_0`` 1.4 m right of the lane centre until the
-        time limit. Here its pose in SUMO is moved sideways (along its normal, towards the
-        lane centre) until it overhangs by :data:`EXIT_OVERLAP`, for the steps it is on such a
-        lane overhanging by more than :data:`POSITION_EPS`; latcosim's own pose and every error it records stay as they are."""
+        time limit. Once SUMO has slowed it below :data:`EXIT_STOP_SPEED` there, its pose in
+        SUMO is moved sideways (along its normal, towards the lane centre) until it overhangs
+        by :data:`EXIT_OVERLAP`, for the steps it is on such a lane overhanging by more than
+        :data:`POSITION_EPS`; latcosim's own pose and every error it records stay as they are."""
         v, shifted = self._vehicle, []
         for vid in ids:
+            if v.getSpeed(vid) >= EXIT_STOP_SPEED:
+                continue
             lane = v.getLaneID(vid)
             if not lane.startswith(":"):
                 continue
