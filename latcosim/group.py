@@ -67,12 +67,28 @@ class Diverged(LatcosimError):
 
 def junction_map(sim: Simulation, path: DesiredPath) -> np.ndarray:
     """Where the desired path crosses SUMO junctions: for ``l = 0, 1, 2, ... m`` (one lap
-    of a circuit) whether the point lies on a junction's internal lane, widened by
-    :data:`JUNCTION_MARGIN` on both sides."""
+    of a circuit) whether the point lies on a junction's internal lane or within
+    :data:`JUNCTION_MARGIN` of a normal lane's end or start, widened by
+    :data:`JUNCTION_MARGIN` on both sides. The lane ends count because on wide lanes
+    (the Spreewaldring's 9.6 m) the nearest lane of a point already inside the junction is
+    still the normal one, while SUMO places a vehicle there on an internal lane: matched to
+    the nearest lane, a follower took the branch's internal lane and SUMO gave it the
+    branch as its route (off SUMO's lanes 1.8 s later)."""
     l = np.arange(0.0, path.length, JUNCTION_STEP)
     points = path.at(l)
-    inside = np.array([sim.road_position(x, y).edge.startswith(":")
-                       for x, y in zip(points.x.tolist(), points.y.tolist())], dtype=bool)
+    lengths: dict[tuple[str, int], float] = {}
+
+    def near_junction(x: float, y: float) -> bool:
+        place = sim.road_position(x, y)
+        if place.edge.startswith(":"):
+            return True
+        key = (place.edge, place.lane)
+        if key not in lengths:
+            lengths[key] = sim.lane_length(*key)
+        return place.pos < JUNCTION_MARGIN or place.pos > lengths[key] - JUNCTION_MARGIN
+
+    inside = np.array([near_junction(x, y) for x, y in zip(points.x.tolist(),
+                                                           points.y.tolist())], dtype=bool)
     reach = int(np.ceil(JUNCTION_MARGIN / JUNCTION_STEP))
     padded = np.concatenate((inside[-reach:], inside, inside[:reach])) if path.closed else \
         np.concatenate((np.zeros(reach, bool), inside, np.zeros(reach, bool)))
