@@ -23,6 +23,15 @@ from latcosim.channel import Information, Sensor
 from latcosim.sensing import RecordedPaths
 from latcosim.vehicle import BicycleParameters, vehicle_row
 
+STRAIGHT_SIDE = 1.0
+"""Largest lateral offset [m] of a follower from the straight behind its predecessor at the
+start for which the platoon counts as starting on a straight (see
+:meth:`FeedbackFeedforward._seed`); a 20 m gap on a curve of R 200 m gives 1 m."""
+
+STRAIGHT_TURN = 0.1
+"""Largest heading difference [rad] of a follower and its predecessor at the start for a
+straight start (20 m on R 200 m)."""
+
 
 class FeedbackFeedforward:
     """FF control law for one or more platoons (``leaders``: mask of the vehicles that lead
@@ -54,15 +63,16 @@ class FeedbackFeedforward:
 
     def _seed(self, x, y, psi, fx, fy, fpsi) -> None:
         """The followers' recorded paths before the start: the straight line behind each
-        predecessor where every follower stands close to it (within 5 cm and 10 mrad: a
-        platoon inserted on a straight or a gentle curve, such as the paper's start, 8 mm and
-        0.7 mrad), else the curve from each follower's pose to its predecessor's
-        (:meth:`RecordedPaths.seed_between`; a route that starts in a curve, where the
-        straight puts followers metres off)."""
-        gap = np.hypot(x - fx, y - fy)
+        predecessor (:meth:`RecordedPaths.seed_straight`: a follower's offset and heading
+        error from that line are its initial errors) where every follower stands within
+        :data:`STRAIGHT_SIDE` and :data:`STRAIGHT_TURN` of it (the paper's start: 8 mm and
+        0.7 mrad); else the road curves under the platoon and each path is seeded along the
+        curve from the follower's pose to its predecessor's
+        (:meth:`RecordedPaths.seed_between`; FF A10KW_7: 10.4 m and 31.5 m off the straight)."""
         side = -(fx - x) * np.sin(psi) + (fy - y) * np.cos(psi)
         turn = np.angle(np.exp(1j * (fpsi - psi)))
-        if np.all(np.abs(side) < 0.05) and np.all(np.abs(turn) < 0.01):
+        if np.all(np.abs(side) < STRAIGHT_SIDE) and np.all(np.abs(turn) < STRAIGHT_TURN):
+            gap = np.hypot(x - fx, y - fy)
             self.paths.seed_straight(x, y, psi, float(np.max(gap)) + 20.0, gap)
         else:
             self.paths.seed_between(x, y, psi, fx, fy, fpsi)

@@ -10,6 +10,7 @@ import pytest
 
 from latcosim.curvature import (
     DEPARTURE_THRESHOLD,
+    MAX_OFFSET_LANES,
     PATH_FRACTION,
     drawn_curvature,
     drivable_curve,
@@ -87,17 +88,18 @@ def test_a_tight_corner_is_rounded_to_the_bound(radius, smoothing_length):
 
 def test_a_u_turn_between_adjacent_lanes_is_reported_not_hidden():
     """A U-turn 3.2 m wide (R = 1.6 m) needs 2 / kappa_max = 10.1 m for a car: rounding it
-    would take the path 3.45 m off the drawn lane, more than a lane width, so the bound gives
-    way there, and the report says so; the path still makes the U-turn."""
+    would take the path farther off the drawn lane than MAX_OFFSET_LANES lane widths, so the
+    bound gives way there, and the report says so; the path still makes the U-turn (rounded
+    as far as that allows: 112.5 m against the drawn 116 m)."""
     x, y = corner_polyline(1.6, turn=math.pi)
     curve, _offset, report = drivable_curve(x, y, False, kappa_max=KAPPA_MAX,
                                            lane_width=LANE_WIDTH)
     assert report.min_radius_drawn < 2.0
     assert not report.met
     assert report.min_radius < 1.0 / (PATH_FRACTION * KAPPA_MAX)
-    assert report.max_offset <= LANE_WIDTH
+    assert report.max_offset <= MAX_OFFSET_LANES * LANE_WIDTH
     assert curve.heading[-1] - curve.heading[0] == pytest.approx(math.pi, abs=0.01)
-    assert curve.l[-1] > 115.0
+    assert curve.l[-1] > 110.0
     meta = report.to_dict()
     assert meta["curvature_bound_met"] is False
     assert meta["max_lane_offset"] == pytest.approx(report.max_offset, abs=1e-4)
