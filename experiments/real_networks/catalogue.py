@@ -1,6 +1,7 @@
 """The real-network catalogue: routes that SUMO's router (duarouter from the eclipse-sumo
 wheel, fixed seed) finds on five networks of different kinds, each run with latcosim's
-quick form only.
+quick form only (with ``--no-traffic-lights`` on the game networks, whose lights are red
+for 1000 s and more by design).
 
 Used by ``tests/integration/test_router_routes.py`` (assertions) and by
 ``experiments/real_networks/run_catalogue.py`` (the table in the README). No per-network
@@ -51,6 +52,12 @@ class Network:
         SUMO class the trips are routed for (what latcosim picks itself for the route).
     routes : int
         Routes taken (LFP); the first ``ff_routes`` of them also run with FF.
+    traffic_lights : bool
+        Whether the network's lights run (``False``: ``--no-traffic-lights``). The networks
+        of SUMO's game (``tools/game``) hold lights red for 1000-10000 s by design (a bs3d
+        light red for 1000 s stalls two routes, and the run says so; see
+        ``tests/integration/test_router_routes.py``), so they run with lights off; the
+        traffic-light scenario (RiLSA) keeps them.
     """
 
     name: str
@@ -60,6 +67,7 @@ class Network:
     vehicle_class: str = "passenger"
     routes: int = 5
     ff_routes: int = 1
+    traffic_lights: bool = False
 
 
 NETWORKS = (
@@ -71,7 +79,8 @@ NETWORKS = (
             15.0, vehicle_class="vip"),
     Network("bs3d", "city (Braunschweig)", "sumo:tools/game/bs3d/bs.net.xml", 10.0, routes=6),
     Network("rilsa1", "traffic lights (RiLSA)",
-            "sumo:tools/sumolib/scenario/scenarios/RiLSA1/rilsa1.net.xml", 12.0, routes=4),
+            "sumo:tools/sumolib/scenario/scenarios/RiLSA1/rilsa1.net.xml", 12.0, routes=4,
+            traffic_lights=True),
 )
 
 VEHICLES = 3
@@ -147,8 +156,12 @@ def routes(network: Network, folder: Path) -> tuple[Path, list[Route]]:
     return file, found
 
 
-def command(route: Route, route_file: Path, strategy: str, out: Path) -> list[str]:
-    """The quick-form arguments of a run (after ``latcosim``)."""
+def command(route: Route, route_file: Path, strategy: str, out: Path,
+            traffic_lights: bool | None = None) -> list[str]:
+    """The quick-form arguments of a run (after ``latcosim``); ``traffic_lights`` overrides
+    the network's :attr:`Network.traffic_lights`."""
+    lights = route.network.traffic_lights if traffic_lights is None else traffic_lights
     return ["run", "--net", route.network.net, "--route-file", str(route_file),
             "--route-id", route.id, "--strategy", strategy, "--vehicles", str(VEHICLES),
-            "--speed", f"{route.network.speed:g}", "--out", str(out), "--quiet"]
+            "--speed", f"{route.network.speed:g}", "--out", str(out), "--quiet"] \
+        + ([] if lights else ["--no-traffic-lights"])

@@ -3,7 +3,8 @@
     python experiments/real_networks/run_catalogue.py [--out results/real_networks] [--ff]
 
 Every route runs with latcosim's quick form only (``latcosim run --net NET --route-file FILE
---route-id ID --strategy lfp --vehicles 3 --speed V``), LFP on every route and, with
+--route-id ID --strategy lfp --vehicles 3 --speed V``, with ``--no-traffic-lights`` on the
+game networks), LFP on every route and, with
 ``--ff``, FF on the first route(s) of each network. Writes ``catalogue.csv`` and
 ``catalogue.md`` into the output folder and prints the Markdown table.
 """
@@ -29,14 +30,17 @@ COLUMNS = ["network", "kind", "route", "strategy", "exit", "complete", "lost",
            "speed_max", "leader_max_abs_e_lat", "verdict_e_lat", "wall_s", "message"]
 
 
-def run_one(route: catalogue.Route, route_file: Path, strategy: str, out: Path) -> dict:
-    """One quick-form run in this process (the CLI's ``main``); its table row."""
+def run_one(route: catalogue.Route, route_file: Path, strategy: str, out: Path,
+            extra: tuple[str, ...] = (), traffic_lights: bool | None = None) -> dict:
+    """One quick-form run in this process (the CLI's ``main``), with ``extra`` arguments
+    and ``traffic_lights`` (see :func:`catalogue.command`); its table row."""
     from latcosim.cli import main
 
     start = time.perf_counter()
     stderr = io.StringIO()
+    args = catalogue.command(route, route_file, strategy, out, traffic_lights) + list(extra)
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(stderr):
-        status = main(catalogue.command(route, route_file, strategy, out))
+        status = main(args)
     wall = time.perf_counter() - start
     row = {"network": route.network.name, "kind": route.network.kind, "route": route.id,
            "strategy": strategy, "exit": status, "wall_s": round(wall, 1),

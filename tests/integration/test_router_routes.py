@@ -1,6 +1,8 @@
 """Routes from SUMO's router on five networks of the eclipse-sumo wheel, each run with the
 quick form only (``latcosim run --net NET --route-file FILE --route-id ID --strategy lfp
---vehicles 3 --speed V``; see experiments/real_networks/catalogue.py): a motorway with links
+--vehicles 3 --speed V``, with ``--no-traffic-lights`` on SUMO's game networks, whose lights
+are red for 1000 s and more by design; see experiments/real_networks/catalogue.py): a
+motorway with links
 (A10KW), a highway with ramps (Bremen), a race track (Spreewaldring), a city (bs3d
 Braunschweig) and a traffic-light junction (RiLSA). 26 routes with LFP, 5 with FF.
 
@@ -27,24 +29,7 @@ sys.path.insert(0, str(ROOT / "experiments" / "real_networks"))
 import catalogue
 from run_catalogue import lost_members, run_one
 
-UTURN = ("the route turns around on the spot (SUMO's turnaround connection, R < 1 m drawn): "
-         "no curvature-bounded path fits in the lane, the leader is 0.31 m off")
-RED_BY_DESIGN = ("the game network holds a light red for 1000 s by design: the run stalls "
-                 "and says so (the fix it names, --no-traffic-lights, is beyond the quick form)")
-JUNCTION_STALL = ("the leader stands still inside junction :34677652 from t = 4.7 s, no cause "
-                  "SUMO names (issue 10.6's diagnosis), until the time limit")
-FF_NO_WINDOW = ("FF: the last follower leaves the path at t = 0.2 s (100 m off), its arc length "
-                "stays 0, so the L2 window is empty and no verdict is computed")
-FF_LOST = "FF: follower v2 off the road on the U-turn route is lost (route end) at l = 278 m"
-
-KNOWN = {
-    ("lfp", "bs3d", 0): UTURN,
-    ("lfp", "bs3d", 3): JUNCTION_STALL,
-    ("lfp", "bs3d", 4): RED_BY_DESIGN,
-    ("lfp", "bs3d", 5): RED_BY_DESIGN,
-    ("ff", "A10KW", 0): FF_NO_WINDOW,
-    ("ff", "bs3d", 0): FF_LOST,
-}
+KNOWN: dict[tuple[str, str, int], str] = {}
 """Cases that fail today, and why (see the module docstring)."""
 
 
@@ -79,6 +64,8 @@ def _assert_accounted_for(row, meta):
     assert len(fates) == catalogue.VEHICLES and set(fates.values()) == {"finished"}, fates
     verdict = meta["string_stable"]
     assert verdict is not None and isinstance(verdict["e_lat"], bool), verdict
+    window = meta["window"]
+    assert window["end"] > window["start"], window  # the verdict is over some road
 
 
 @pytest.mark.parametrize(("name", "k"), list(_cases(ff=False)))
@@ -97,3 +84,24 @@ def test_ff_keeps_every_member_on_the_router_routes(catalogue_routes, name, k, t
     _assert_accounted_for(row, meta)
     summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
     assert len(summary) == 1 + catalogue.VEHICLES, summary
+
+
+def test_a_light_held_red_by_design_stalls_the_run_and_says_why(catalogue_routes, tmp_path):
+    """With the game network's lights on, bs3d_6 meets a light whose program holds red for
+    1000 s: the run reports the stall with SUMO's cause (the light, its phase's length and
+    the flag that switches lights off) and ends early, incomplete, nobody lost. Stall
+    times shortened (stall_time 5 s, stall_limit 10 s) to keep the test short."""
+    file, routes = catalogue_routes["bs3d"]
+    route = next(r for r in routes if r.id == "bs3d_6")
+    out = tmp_path / "out"
+    row = run_one(route, file, "lfp", out, traffic_lights=True,
+                  extra=("--set", "simulation.stall_time=5", "--set",
+                         "simulation.stall_limit=10"))
+    meta = json.loads((out / "meta.json").read_text())
+    assert row["exit"] == 2, row
+    assert meta["complete"] is False
+    for text in ("stalled", "red at traffic light", "lasts 1000 s", "--no-traffic-lights"):
+        assert text in meta["message"], meta["message"]
+    assert lost_members(meta) == [], meta["members"]
+    events = (out / "events.csv").read_text()
+    assert "stalled" in events and "lasts 1000 s" in events, events
