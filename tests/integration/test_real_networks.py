@@ -19,9 +19,6 @@ def racing():
             for s in ("lfp", "ff")}
 
 
-@pytest.mark.xfail(strict=True, reason="found by the roster check (issue 17): LFP v3 leaves "
-                   "the Spreewaldring run (meta.left == ['v3']); remove this marker when the "
-                   "member stays in the run")
 def test_lfp_on_a_real_osm_track_is_bounded_and_string_stable(racing):
     result = racing["lfp"]
     assert_roster(result, ids(4))
