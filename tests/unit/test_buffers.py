@@ -396,6 +396,8 @@ def test_two_relinks_renumber_the_rows_still_to_be_searched_again():
     for row, old in enumerate((0, 2, 3)):
         assert values["u"][row] == pytest.approx(
             np.interp(query[row], sent_l[:, old], sent_u[:, old]), rel=1e-12)
+
+
 def test_seed_between_places_followers_on_the_arc_they_stand_on():
     """A platoon inserted on a circle (R 60 m and 20 m, followers 38.65 m behind): the
     seeded recorded path runs along the arc, so each follower starts on it and stays within
