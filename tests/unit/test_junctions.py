@@ -23,12 +23,21 @@ class Junctions:
     """``road_position`` of a network whose internal lanes fill the boxes
     ``(x0, x1, y0, y1)``."""
 
-    def __init__(self, *boxes):
+    def __init__(self, *boxes, edge_length: float | None = None):
         self.boxes = boxes
+        self.edge_length = edge_length
 
     def road_position(self, x, y):
         inside = any(x0 <= x <= x1 and y0 <= y <= y1 for x0, x1, y0, y1 in self.boxes)
-        return RoadPosition(edge=":j_0" if inside else "e", lane=0, pos=0.0)
+        if inside:
+            return RoadPosition(edge=":j_0", lane=0, pos=0.0)
+        if self.edge_length is None:   # one long edge: no lane ends nearby
+            return RoadPosition(edge="e", lane=0, pos=1e3)
+        k = int(x // self.edge_length)
+        return RoadPosition(edge=f"e{k}", lane=0, pos=float(x - k * self.edge_length))
+
+    def lane_length(self, edge, lane):
+        return 1e4 if self.edge_length is None else self.edge_length
 
 
 def straight(length: float) -> DesiredPath:
@@ -76,6 +85,20 @@ def test_an_open_path_marks_each_junction_and_five_metres_either_side():
     assert len(marked) == 200          # l = 0, 1, ..., 199 m
     assert runs(marked) == [(56, 68), (116, 126)]
     np.testing.assert_array_equal(marked, expected(path, sim))
+
+
+def test_lane_ends_count_as_the_junction():
+    """Edges 50 m long joined without internal lanes inside the boxes (wide lanes, where the
+    nearest lane of a point in the junction is still the normal one): the last and first 5 m
+    of each edge are marked, widened by the margin, so 45..55, 95..105 and 145..155 m are
+    marked and the rest is not."""
+    path = straight(200.0)
+    marked = junction_map(Junctions(edge_length=50.0), path)
+    runs_ = runs(marked)
+    assert runs_[0][0] == 0 and runs_[-1][1] == 199      # the path's own ends are lane ends
+    for end in (50, 100, 150):
+        assert marked[end - 5: end + 5].all(), end
+    assert not marked[15:35].any() and not marked[65:85].any()
 
 
 def test_an_open_path_is_not_padded_round_its_ends():
