@@ -39,13 +39,15 @@ def keep_routes(sim: Simulation, platoon: Platoon) -> None:
             continue
         position = later[0]
         planned = own[position:position + ROUTE_HORIZON]
-        # SUMO's route must hold the whole horizon: one cut short (moveToXY matched an off-road
-        # pose to another edge and back, leaving a one-edge route) would end the vehicle's
-        # trip at that edge's end ("route end"), as it did an FF follower on a bs3d route.
-        whole = tuple(ahead[:len(planned)]) == tuple(planned)
-        if whole and position == base:
+        prefix = ahead == planned[:len(ahead)]
+        # On the edge the horizon was written for, SUMO's route must still hold all of it:
+        # one cut short (moveToXY matched an off-road pose to another edge and back, leaving
+        # a one-edge route) would end the trip at that edge's end ("route end"), as it did
+        # an FF follower on a bs3d route.
+        cut = prefix and position == base and len(ahead) < len(planned)
+        if prefix and position == base and not cut:
             continue
-        if not whole:
+        if not prefix or cut:
             platoon.route_repairs += 1
         if sim.restore_route(vid, list(planned)):
             platoon.indices[k] = position

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers import feedback_feedforward as product_ff
 from controllers.base import Chain, Command, Observation, feedback, feedforward
 from controllers.gains import ControllerGains
 from latcosim.channel import Information, Sensor
@@ -36,6 +37,8 @@ class FeedbackFeedforward:
         self.parameters = parameters
         self.paths = RecordedPaths(self.chain.rows, history_length=4.0 * spacing + 200.0)
         self._seeded = False
+
+    _seed = product_ff.FeedbackFeedforward._seed
 
     def relink(self, leaving: int) -> None:
         """Vehicle ``leaving`` (index among the vehicles) left: its follower now follows
@@ -61,10 +64,8 @@ class FeedbackFeedforward:
             f, p = ((slice(1, None), slice(None, -1)) if chain.single else
                     (chain.followers, chain.predecessors))
             x, y, psi = obs.x[p], obs.y[p], obs.psi[p]
-            if not self._seeded:
-                gap = np.hypot(x - obs.x[f], y - obs.y[f])
-                self.paths.seed_straight(x, y, psi, float(np.max(gap)) + 20.0, gap)
-                self._seeded = True
+            if not self._seeded:   # the product's start seed (straight, or along a curve)
+                self._seed(x, y, psi, obs.x[f], obs.y[f], obs.psi[f])
             visible = np.ones(chain.rows, bool) if obs.visible is None else obs.visible[f]
             self.paths.record(*self.sensor.sense(x, y, psi), visible)
             sensing = np.ones(n, bool)

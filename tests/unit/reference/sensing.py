@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from latcosim import sensing as product_sensing
 from latcosim.geometry import project_on_windows
 from latcosim.path import wrap_angle
 from tests.unit.reference.history import History
@@ -64,6 +65,11 @@ class RecordedPaths:
         self._back = 20
         self._width = 120
         self._ends = np.array([-self.span, self.span])
+
+    # The start seed on a curve is the product's (it fills the history before the first
+    # step; not part of the per-step work the kernels replace).
+    seed_between = product_sensing.RecordedPaths.seed_between
+    _hermite = product_sensing.RecordedPaths._hermite
 
     def seed_straight(self, x, y, psi, length: float, follower_distance: np.ndarray) -> None:
         """Fill each path with the straight line of ``length`` [m] ending at the predecessor's
