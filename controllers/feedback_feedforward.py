@@ -100,6 +100,7 @@ class FeedbackFeedforward:
             columns["curvature_ref"][f] = reference[3]
         else:
             reference = np.zeros((4, 0))
-        steer = kernels.ff_steer(obs.packed(), self._leaders, f, p, self._gains,
-                                 vehicle_row(self.parameters), self._k_ff, reference)
+        steer = np.empty(n)
+        kernels.ff_steer(obs.packed(), self._leaders, f, p, self._gains,
+                         vehicle_row(self.parameters), self._k_ff, reference, steer)
         return Command(steer=steer, columns=columns)

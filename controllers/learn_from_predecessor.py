@@ -62,11 +62,13 @@ class LearnFromPredecessor:
             if self.channel is not None:
                 self.channel.deliver(obs.t, messages)
             messages.locate(obs.l[chain.followers])
-        h = messages.history
-        steer, u_l, valid, outgoing = kernels.lfp_steer(
-            obs.packed(), chain.followers, chain.predecessors, self._gains,
-            vehicle_row(self.parameters), self._k_ff, self.width, h.values, h.count,
-            messages.pointer, messages.width)
+        h, n = messages.history, len(obs.vx)
+        out, valid = np.empty((2, n)), np.empty(n, bool)
+        outgoing = np.empty((chain.rows, 2 * self.width + 2))
+        kernels.lfp_steer(obs.packed(), chain.followers, chain.predecessors, self._gains,
+                          vehicle_row(self.parameters), self._k_ff, self.width, h.values,
+                          h.count, messages.pointer, messages.width, out, valid, outgoing)
+        steer, u_l = out
         if chain.rows:
             if self.channel is None:
                 messages.send_rows(outgoing)

@@ -333,15 +333,15 @@ def machine() -> dict:
 def kernel_seconds() -> dict:
     """What the compiled kernels (:mod:`latcosim.kernels`) cost a fresh process to get ready
     [s]: ``kernel_compile_s`` from an empty cache (paid once per machine: the machine code
-    is cached), ``kernel_load_s`` from the cache (every later process)."""
+    is cached), ``kernel_load_s`` from that cache (every later process)."""
     import tempfile
 
     code = ("import json; from latcosim import kernels; "
             "print(json.dumps(kernels.compile_seconds()))")
     figures = {}
-    with tempfile.TemporaryDirectory() as empty:
-        for name, env in (("kernel_compile_s", {**os.environ, "NUMBA_CACHE_DIR": empty}),
-                          ("kernel_load_s", dict(os.environ))):
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for name in ("kernel_compile_s", "kernel_load_s"):
             done = subprocess.run([sys.executable, "-c", code], env=env, check=False,
                                   capture_output=True, text=True)
             lines = done.stdout.strip().splitlines()

@@ -28,6 +28,9 @@ from latcosim.surroundings import NEARBY_RADIUS, Surroundings
 
 HALF_PI = 0.5 * np.pi
 
+NO_WIDE = np.zeros(0, bool)
+"""No vehicle is wide (:meth:`Group.on_route` before the first step)."""
+
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
 
 JUNCTION_STEP = 1.0
@@ -191,11 +194,12 @@ class Group:
         junctions = self.junctions
         if junctions is None:
             return True
-        front = self.platoon.l + self.config.vehicle.cg_to_front_bumper
-        k = np.floor(front / JUNCTION_STEP).astype(np.int64)
-        k = np.mod(k, len(junctions)) if self.path.closed else \
-            np.minimum(np.maximum(k, 0), len(junctions) - 1)
-        return junctions[k] | self.wide
+        l = self.platoon.l
+        out = np.empty(len(l), bool)
+        kernels.route_match(l, self.config.vehicle.cg_to_front_bumper, JUNCTION_STEP,
+                            self.path.closed, junctions,
+                            self.wide if np.ndim(self.wide) else NO_WIDE, out)
+        return out
 
     @property
     def ids(self) -> list[str]:
@@ -220,10 +224,13 @@ class Group:
         command = self.controller.steer(Observation.of_rows(rows, t, visible))
         previous = self.previous
         if p.standard:
-            new, steer, ramp, poses, self.wide, sound, fast, slowest = kernels.advance(
+            n = len(vx)
+            new, out, self.wide = np.empty((n, 5)), np.empty((5, n)), np.empty(n, bool)
+            sound, fast, slowest = kernels.advance(
                 state, rows, command.steer, command.steer if previous is None else previous,
                 previous is not None, vx, dt, vehicle.vehicle_row(p), self._limits,
-                platoon.off_road)
+                platoon.off_road, new, out, self.wide)
+            steer, ramp, poses = out[0], out[1], out[2:]
             if slowest < vehicle.FULL_DYNAMIC_SPEED:
                 new = vehicle.blend_slow(new, state, steer, ramp, vx, dt, p)
                 poses = None
@@ -448,7 +455,7 @@ class Group:
         l = self.platoon.l
         if not len(l):
             return True
-        return bool(np.min(l) >= self.plan.finish) if self.plan.closed else \
+        return bool(l.min() >= self.plan.finish) if self.plan.closed else \
             bool(l[0] >= self.plan.finish)
 
     def progress(self) -> float:

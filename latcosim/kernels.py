@@ -82,12 +82,10 @@ def _interpolate_one(l, samples, meta):
 
 
 @njit(cache=True)
-def interpolate_path(l, samples, meta):
-    """Rows ``(x, y, heading, curvature)`` at arc lengths ``l`` (n,): array (4, n)."""
-    out = np.empty((4, l.size))
+def interpolate_path(l, samples, meta, out):
+    """Rows ``(x, y, heading, curvature)`` at arc lengths ``l`` (n,), into ``out`` (4, n)."""
     for j in range(l.size):
         out[0, j], out[1, j], out[2, j], out[3, j] = _interpolate_one(l[j], samples, meta)
-    return out
 
 
 @njit(cache=True)
@@ -121,17 +119,15 @@ def _project_one(px, py, hint, segments, meta):
 
 
 @njit(cache=True)
-def project_path(px, py, hint, segments, samples, meta):
+def project_path(px, py, hint, segments, samples, meta, out):
     """:meth:`latcosim.path.DesiredPath.project`: rows ``(l, e_lat, heading, curvature)``
-    of each point, array (4, n)."""
-    out = np.empty((4, px.size))
+    of each point, into ``out`` (4, n)."""
     closed, length = meta[4] != 0.0, meta[6]
     for j in range(px.size):
         l, e_lat = _project_one(px[j], py[j], hint[j], segments, meta)
         at = l if closed else min(max(l, 0.0), length)
         _, _, heading, curvature = _interpolate_one(at, samples, meta)
         out[0, j], out[1, j], out[2, j], out[3, j] = l, e_lat, heading, curvature
-    return out
 
 
 # Rows of the packed observation (:func:`track`, :class:`controllers.base.Observation`).
@@ -161,12 +157,11 @@ def error_rates(e_lat, e_heading, curvature, vx, vy, r):
 
 
 @njit(cache=True)
-def track(state, vx, hint, segments, samples, meta):
+def track(state, vx, hint, segments, samples, meta, out):
     """Step 2 of the loop for a group: the C.G.s (rows of ``state``: X, Y, psi, vy, r)
     projected on the desired path around ``hint``, the errors and their rates, packed as
-    the rows ``OBS_*`` of an (:data:`OBS_ROWS`, n) array."""
+    the rows ``OBS_*`` of ``out`` (:data:`OBS_ROWS`, n)."""
     n = vx.size
-    out = np.empty((OBS_ROWS, n))
     closed, length = meta[4] != 0.0, meta[6]
     for j in range(n):
         x, y, psi, vy, r = state[j, 0], state[j, 1], state[j, 2], state[j, 3], state[j, 4]
@@ -181,7 +176,6 @@ def track(state, vx, hint, segments, samples, meta):
         out[OBS_E_LAT_RATE, j], out[OBS_E_HEADING_RATE, j] = e_lat_rate, e_heading_rate
         out[OBS_L_RATE, j], out[OBS_CURVATURE, j], out[OBS_HEADING, j] = l_rate, curvature, \
             heading
-    return out
 
 
 # ---------------------------------------------------------------------------------------
@@ -295,19 +289,19 @@ def receive_messages(values, count, pointer, l, width):
 
 @njit(cache=True)
 def lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, count, pointer,
-              buffer_width):
+              buffer_width, out, valid, outgoing):
     """The LFP law of a group (:class:`controllers.learn_from_predecessor.
     LearnFromPredecessor`) on the packed observation ``obs``: steering [rad], ``u_l``
-    [rad], ``v2v_valid``, and the followers' outgoing messages (rows x (l, y.., dy.., u_l))
-    of the senders. Receives from the ring buffers first (moving the pointers)."""
+    [rad] (rows of ``out``), ``v2v_valid`` (into ``valid``), and the followers' outgoing
+    messages (into ``outgoing``: rows x (l, y.., dy.., u_l)) of the senders. Receives from
+    the ring buffers first (moving the pointers)."""
     n = obs.shape[1]
-    u_l = np.empty(n)
+    steer, u_l = out[0], out[1]
     for j in range(n):
         u_l[j] = (k_ff if math.isfinite(k_ff) else _k_ff(vehicle, obs[OBS_VX, j], gains[1])) \
             * obs[OBS_CURVATURE, j]
-    valid = np.ones(n, np.bool_)
+    valid[:] = True
     rows = followers.size
-    outgoing = np.empty((rows, 2 * width + 2))
     if rows:
         query = np.empty(rows)
         for row in range(rows):
@@ -334,11 +328,9 @@ def lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, coun
                 outgoing[row, 1 + k] = y
                 outgoing[row, 1 + width + k] = rate / l_rate
             outgoing[row, 1 + 2 * width] = u_l[s]
-    steer = np.empty(n)
     for j in range(n):
         steer[j] = _feedback(gains, obs[OBS_E_LAT, j], obs[OBS_E_HEADING, j],
                              obs[OBS_E_LAT_RATE, j], obs[OBS_E_HEADING_RATE, j]) + u_l[j]
-    return steer, u_l, valid, outgoing
 
 
 @njit(cache=True)
@@ -394,16 +386,15 @@ stops (:func:`project_recorded`)."""
 
 
 @njit(cache=True)
-def project_recorded(values, count, pointer, px, py, psi, back, width, span, local):
+def project_recorded(values, count, pointer, px, py, psi, back, width, span, local, out):
     """:meth:`latcosim.sensing.RecordedPaths.project`: rows ``(s, e_lat, e_heading,
-    curvature)`` (4, rows) of the followers' C.G.s on their recorded paths; moves the
-    pointers. The search covers the ``width`` samples from ``back`` before the pointer;
+    curvature)`` of the followers' C.G.s on their recorded paths, into ``out`` (4, rows);
+    moves the pointers. The search covers the ``width`` samples from ``back`` before the pointer;
     ``local`` walks from the pointer's segment towards smaller distances and stops once
     :data:`LOCAL_REACH` segments either way are no closer (a few segments a step instead of
     ``width - 1``; ``local`` false scans them all, the reference)."""
     capacity = values.shape[0]
     rows = count.size
-    out = np.empty((4, rows))
     for row in range(rows):
         c = count[row]
         start = pointer[row] - back
@@ -467,17 +458,14 @@ def project_recorded(values, count, pointer, px, py, psi, back, width, span, loc
                 curvature = 0.0
         out[0, row], out[1, row] = s_ref, e_lat
         out[2, row], out[3, row] = wrap(psi[row] - psi_ref), curvature
-    return out
 
 
 @njit(cache=True)
-def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference):
+def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference, steer):
     """The FF law's steering [rad] (:class:`controllers.feedback_feedforward.
     FeedbackFeedforward`): leaders on the desired path (packed observation ``obs``),
     followers on their recorded paths (``reference``: rows s, e_lat, e_heading, curvature
-    of :func:`project_recorded`)."""
-    n = obs.shape[1]
-    steer = np.empty(n)
+    of :func:`project_recorded`), into ``steer``."""
     for j in range(leaders.size):
         i = leaders[j]
         ff = k_ff if math.isfinite(k_ff) else _k_ff(vehicle, obs[OBS_VX, i], gains[1])
@@ -492,7 +480,6 @@ def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference):
         ff = k_ff if math.isfinite(k_ff) else _k_ff(vehicle, obs[OBS_VX, i], gains[1])
         steer[i] = _feedback(gains, e_lat, e_heading, e_lat_rate, e_heading_rate) \
             + ff * curvature
-    return steer
 
 
 # ---------------------------------------------------------------------------------------
@@ -501,13 +488,20 @@ def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference):
 
 @njit(cache=True)
 def bicycle_step(state, delta, steer_rate, vx, substeps, h, v_min, vehicle):
+    """:func:`bicycle_step_into` a new array (n, 5)."""
+    out = np.empty((vx.size, 5))
+    bicycle_step_into(state, delta, steer_rate, vx, substeps, h, v_min, vehicle, out)
+    return out
+
+
+@njit(cache=True)
+def bicycle_step_into(state, delta, steer_rate, vx, substeps, h, v_min, vehicle, out):
     """RK4 in ``substeps`` sub-steps of ``h`` [s] of the paper's model for each vehicle
     (rows of ``state``: X, Y, psi, vy, r), the steering ramping from ``delta`` at
     ``steer_rate`` [rad/s]; the same arithmetic, in the same order, as
-    :func:`latcosim.vehicle.step`'s numpy code. Returns the new state (n, 5)."""
+    :func:`latcosim.vehicle.step`'s numpy code. The new state goes into ``out`` (n, 5)."""
     a, b, cf, cr, m, iz = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4], vehicle[5]
     half, sixth = 0.5 * h, h / 6.0
-    out = np.empty((vx.size, 5))
     kx = np.empty(4)
     ky = np.empty(4)
     kpsi = np.empty(4)
@@ -548,37 +542,47 @@ def bicycle_step(state, delta, steer_rate, vx, substeps, h, v_min, vehicle):
             vy = vy + sixth * (kvy[0] + 2.0 * kvy[1] + 2.0 * kvy[2] + kvy[3])
             r = r + sixth * (kr[0] + 2.0 * kr[1] + 2.0 * kr[2] + kr[3])
         out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4] = x, y, psi, vy, r
-    return out
 
 
 @njit(cache=True)
 def steer_hold(command, previous, has_previous, max_steer, dt):
-    """Step 3-4's steering: the command clipped to ``max_steer`` [rad] and the first-order
-    hold's rate [rad/s] (from the last two commands, its end clipped too; zero without a
-    previous command)."""
-    n = command.size
-    steer = np.empty(n)
-    ramp = np.zeros(n)
-    for j in range(n):
-        steer[j] = min(max(command[j], -max_steer), max_steer)
-        if has_previous:
-            end = min(max(2.0 * steer[j] - previous[j], -max_steer), max_steer)
-            ramp[j] = (end - steer[j]) / dt
+    """:func:`steer_hold_into` new arrays: ``(steer, ramp)``."""
+    steer, ramp = np.empty(command.size), np.empty(command.size)
+    steer_hold_into(command, previous, has_previous, max_steer, dt, steer, ramp)
     return steer, ramp
 
 
 @njit(cache=True)
+def steer_hold_into(command, previous, has_previous, max_steer, dt, steer, ramp):
+    """Step 3-4's steering: the command clipped to ``max_steer`` [rad] and the first-order
+    hold's rate [rad/s] (from the last two commands, its end clipped too; zero without a
+    previous command), into ``steer`` and ``ramp``."""
+    for j in range(command.size):
+        steer[j] = min(max(command[j], -max_steer), max_steer)
+        ramp[j] = 0.0
+        if has_previous:
+            end = min(max(2.0 * steer[j] - previous[j], -max_steer), max_steer)
+            ramp[j] = (end - steer[j]) / dt
+
+
+@njit(cache=True)
 def poses(state, to_front):
+    """:func:`poses_into` a new array (3, n)."""
+    out = np.empty((3, state.shape[0]))
+    poses_into(state, to_front, out)
+    return out
+
+
+@njit(cache=True)
+def poses_into(state, to_front, out):
     """Rows ``(x, y, SUMO angle [deg])`` of the front bumpers ``to_front`` [m] ahead of the
-    C.G.s (:func:`latcosim.vehicle.front_bumper`, :func:`latcosim.vehicle.sumo_angle`)."""
-    n = state.shape[0]
-    out = np.empty((3, n))
-    for j in range(n):
+    C.G.s (:func:`latcosim.vehicle.front_bumper`, :func:`latcosim.vehicle.sumo_angle`),
+    into ``out`` (3, n)."""
+    for j in range(state.shape[0]):
         psi = state[j, 2]
         out[0, j] = state[j, 0] + to_front * math.cos(psi)
         out[1, j] = state[j, 1] + to_front * math.sin(psi)
         out[2, j] = _mod(90.0 - psi * (180.0 / math.pi), 360.0)
-    return out
 
 
 @njit(cache=True)
@@ -615,29 +619,48 @@ def substeps_for(vx, dt, vehicle, v_min):
 
 
 @njit(cache=True)
-def advance(state, obs, wanted, previous, has_previous, vx, dt, vehicle, limits, off_road):
+def advance(state, obs, wanted, previous, has_previous, vx, dt, vehicle, limits, off_road,
+            new, out, wide):
     """Steps 3-4 of the loop for the paper's model in one call: the steering hold
     (:func:`steer_hold`), the RK4 step (:func:`bicycle_step`), the checks
     (:func:`divergence`) and the new poses (:func:`poses`). ``limits``: max_steer [rad],
     the off-road distance [m], the wide distance [m], C.G. to front bumper [m], v_min
     [m/s], half_pi, the lateral-acceleration limit [m/s^2], the steering-rate limit
     [rad/s]; ``off_road`` (rows of ``state``) is updated from ``|e_lat|`` of the packed
-    observation ``obs``; ``wanted``: the control law's steering [rad]. Returns ``(state,
-    steer, ramp, poses, wide, sound, fast, slowest)``."""
+    observation ``obs``; ``wanted``: the control law's steering [rad]. Into ``new`` the new
+    state (n, 5), into the rows of ``out`` (5, n) the steering [rad], its rate [rad/s] and
+    the poses (x, y [m], SUMO angle [deg]), into ``wide`` whether a vehicle is farther off
+    the path than the wide distance. Returns ``(sound, fast, slowest)``."""
     max_steer, off_road_distance, wide_distance = limits[0], limits[1], limits[2]
     e_lat, e_heading = obs[OBS_E_LAT], obs[OBS_E_HEADING]
-    steer, ramp = steer_hold(wanted, previous, has_previous, max_steer, dt)
-    n = vx.size
-    wide = np.empty(n, np.bool_)
-    for j in range(n):
+    steer, ramp = out[0], out[1]
+    steer_hold_into(wanted, previous, has_previous, max_steer, dt, steer, ramp)
+    for j in range(vx.size):
         distance = abs(e_lat[j])
         if distance > off_road_distance:
             off_road[j] = True
         wide[j] = distance > wide_distance
     substeps, slowest = substeps_for(vx, dt, vehicle, limits[4])
-    new = bicycle_step(state, steer, ramp, vx, substeps, dt / substeps, limits[4], vehicle)
+    bicycle_step_into(state, steer, ramp, vx, substeps, dt / substeps, limits[4], vehicle, new)
     sound, fast = divergence(new, e_heading, vx, ramp, limits[5], limits[6], limits[7])
-    return new, steer, ramp, poses(new, limits[3]), wide, sound, fast, slowest
+    poses_into(new, limits[3], out[2:])
+    return sound, fast, slowest
+
+
+@njit(cache=True)
+def route_match(l, to_front, step, closed, junctions, wide, out):
+    """:meth:`latcosim.group.Group.on_route`: into ``out``, whether each vehicle's front
+    bumper (``to_front`` [m] ahead of its C.G. at arc length ``l`` [m]) is in the junction
+    map (samples ``step`` [m] apart, wrapping on a circuit, clipped on an open path) or the
+    vehicle is ``wide`` (an empty ``wide``: none is)."""
+    n = junctions.size
+    for j in range(l.size):
+        k = math.floor((l[j] + to_front) / step)
+        if closed:
+            k = _floor_div(k, n)[1]
+        else:
+            k = min(max(k, 0), n - 1)
+        out[j] = junctions[k] or (wide.size > 0 and wide[j])
 
 
 def compile_seconds() -> dict:
@@ -687,7 +710,10 @@ def warm_up() -> None:
             limits = np.array([p.max_steer, 10.0, 1.6, p.cg_to_front_bumper, 1.0, 1.5, 30.0,
                                10.0])
             advance(state, rows, command.steer, steer, True, vx, 0.01, vehicle.vehicle_row(p),
-                    limits, np.zeros(3, np.bool_))
+                    limits, np.zeros(3, np.bool_), np.empty((3, 5)), np.empty((5, 3)),
+                    np.empty(3, np.bool_))
             l = rows[OBS_L]
     error_rates(l, l, l, l, l, l)
+    for wide in (np.zeros(0, np.bool_), np.zeros(3, np.bool_)):
+        route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, np.empty(3, np.bool_))
     feedforward_gains(np.ones(6), l, 0.5, math.nan)

@@ -154,8 +154,10 @@ class DesiredPath:
         """Rows ``(x, y, heading, curvature)`` at arc lengths ``l`` (n,) [m], linearly
         interpolated between samples: array (4, n) (:func:`latcosim.kernels.interpolate_path`;
         headings continue over the laps of a circuit)."""
-        return kernels.interpolate_path(np.ascontiguousarray(l, dtype=float),
-                                        self._samples_table, self._meta)
+        l = np.ascontiguousarray(l, dtype=float)
+        out = np.empty((4, l.size))
+        kernels.interpolate_path(l, self._samples_table, self._meta, out)
+        return out
 
     def at(self, l) -> PathPoint:
         """Interpolated path quantities at arc lengths ``l`` [m]."""
@@ -187,16 +189,18 @@ class DesiredPath:
             Expected arc lengths (e.g. the previous step's) [m].
         """
         px, py, hint = (np.ascontiguousarray(a, dtype=float) for a in (px, py, l_hint))
-        l, e_lat, heading, curvature = kernels.project_path(px, py, hint, self._segments,
-                                                            self._samples_table, self._meta)
+        out = np.empty((4, px.size))
+        kernels.project_path(px, py, hint, self._segments, self._samples_table, self._meta, out)
+        l, e_lat, heading, curvature = out
         return Tracking(l=l, e_lat=e_lat, heading=heading, curvature=curvature)
 
     def track(self, state: np.ndarray, vx: np.ndarray, l_hint: np.ndarray) -> np.ndarray:
         """Project the C.G.s of ``state`` (n x 5: X, Y, psi, vy, r) around ``l_hint`` and
         work out the errors and their rates at speeds ``vx`` [m/s]: the packed observation
         of :func:`latcosim.kernels.track` (rows ``kernels.OBS_*``)."""
-        return kernels.track(state, vx, l_hint, self._segments, self._samples_table,
-                             self._meta)
+        out = np.empty((kernels.OBS_ROWS, len(vx)))
+        kernels.track(state, vx, l_hint, self._segments, self._samples_table, self._meta, out)
+        return out
 
     def to_frame(self) -> pd.DataFrame:
         """The path as a table: ``l`` [m], ``x`` [m], ``y`` [m], ``heading`` [rad], ``curvature``

@@ -174,8 +174,10 @@ class RecordedPaths:
         self.locate(px, py)
         px, py, psi = (np.ascontiguousarray(a, dtype=float) for a in (px, py, psi))
         h = self.history
-        return kernels.project_recorded(h.values, h.count, self.pointer, px, py, psi,
-                                        self._back, self._width, self.span, self.local)
+        out = np.empty((4, len(px)))
+        kernels.project_recorded(h.values, h.count, self.pointer, px, py, psi, self._back,
+                                 self._width, self.span, self.local, out)
+        return out
 
     def project(self, px: np.ndarray, py: np.ndarray, psi: np.ndarray) -> ReferenceTracking:
         """Project the followers' C.G. positions ``(px, py)`` on their recorded paths."""

@@ -197,8 +197,11 @@ def test_the_fused_step_matches_the_numpy_hold_step_and_poses():
     limits = np.array([p.max_steer, 3.0, 1.6, p.cg_to_front_bumper, vehicle.MIN_DYNAMIC_SPEED,
                        0.5 * np.pi, 30.0, 10.0])
     off_road = np.zeros(n, bool)
-    new, steer, ramp, poses, wide, sound, fast, slowest = kernels.advance(
-        state, rows, wanted, previous, True, vx, 0.01, vehicle.vehicle_row(p), limits, off_road)
+    new, out, wide = np.empty((n, 5)), np.empty((5, n)), np.empty(n, bool)
+    sound, fast, slowest = kernels.advance(state, rows, wanted, previous, True, vx, 0.01,
+                                           vehicle.vehicle_row(p), limits, off_road, new, out,
+                                           wide)
+    steer, ramp, poses = out[0], out[1], out[2:]
     clipped = np.clip(wanted, -p.max_steer, p.max_steer)
     end = np.clip(2.0 * clipped - previous, -p.max_steer, p.max_steer)
     np.testing.assert_array_equal(steer, clipped)
