@@ -23,7 +23,7 @@ from latcosim.recorder import Recorder
 from latcosim.routes import ROUTE_CHECK_INTERVAL, keep_routes
 from latcosim.speed_cap import SpeedCap
 from latcosim.stall import Stalled, StallWatch
-from latcosim.sumo import Simulation, VehicleLost, steps_every
+from latcosim.sumo import RoadPosition, Simulation, VehicleLost, steps_every
 from latcosim.surroundings import NEARBY_RADIUS, Surroundings
 
 HALF_PI = 0.5 * np.pi
@@ -38,6 +38,10 @@ JUNCTION_STEP = 1.0
 
 JUNCTION_MARGIN = 5.0
 """Distance [m] before and after a junction within which poses are matched to the route."""
+
+NODE_APPROACH = JUNCTION_MARGIN + 1.0
+"""Distance [m] before the exit of a node that joins no roads (:func:`node_exits`), its
+internal lane included, within which poses are matched to the route."""
 
 STANDING_SPEED = 0.1
 """A vehicle slower than this [m/s] stands still (SUMO's own threshold for waiting)."""
@@ -68,7 +72,73 @@ class Diverged(LatcosimError):
     """A vehicle's state left what a car can do; the run ends before SUMO gets the pose."""
 
 
-def junction_map(sim: Simulation, path: DesiredPath) -> np.ndarray:
+def path_places(sim: Simulation, path: DesiredPath) -> list[RoadPosition]:
+    """SUMO's nearest lane position (internal lanes included) of the desired path at
+    ``l = 0, 1, 2, ... m`` (:data:`JUNCTION_STEP`)."""
+    points = path.at(np.arange(0.0, path.length, JUNCTION_STEP))
+    return [sim.road_position(x, y) for x, y in zip(points.x.tolist(), points.y.tolist())]
+
+
+def _edge_at(sim: Simulation, path: DesiredPath, l: float) -> str:
+    point = path.at(np.array([l % path.length if path.closed else l]))
+    return sim.road_position(float(point.x[0]), float(point.y[0])).edge
+
+
+def _leaves(sim: Simulation, path: DesiredPath, edge: str, lo: float, hi: float,
+            tolerance: float = 1e-3) -> tuple[float, str]:
+    """The first arc length [m] in ``(lo, hi]`` (to ``tolerance``) off ``edge``, given that
+    ``lo`` is on it and ``hi`` is not, and the edge there."""
+    after = _edge_at(sim, path, hi)
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        there = _edge_at(sim, path, mid)
+        if there == edge:
+            lo = mid
+        else:
+            hi, after = mid, there
+    return hi, after
+
+
+def node_exits(sim: Simulation, path: DesiredPath,
+               places: list[RoadPosition] | None = None) -> np.ndarray:
+    """Arc lengths [m] where the desired path leaves the internal lane of a node that joins
+    no roads (:meth:`Simulation.crosses_roads` false), found to 1 mm (internal lanes
+    shorter than :data:`JUNCTION_STEP` included).
+
+    Poses up to there are matched to the route: matched to the nearest lane, a pose on the
+    internal lane can cut the vehicle's route to the edge before it (SUMO then removes the
+    vehicle at that edge's end). Poses past it are matched to the nearest lane: matched to
+    the route, a pose on the first 1.35 m of the test track's main straight is held at the
+    end of the hairpin before it, as SUMO's own nearest-lane look-up (convertRoad) puts it
+    there too, while moveToXY's nearest-lane matching, which weighs the heading, places it
+    right). :func:`junction_map` leaves such nodes out."""
+    places = path_places(sim, path) if places is None else places
+    edges = [place.edge for place in places]
+    n = len(edges)
+    exits: list[float] = []
+    for k in range(n if path.closed else n - 1):
+        before, after = edges[k], edges[(k + 1) % n]
+        if before == after or after.startswith(":"):
+            continue
+        lo, hi = k * JUNCTION_STEP, (k + 1) * JUNCTION_STEP
+        if not path.closed:
+            hi = min(hi, path.length)
+        internal = before
+        if not before.startswith(":"):           # an internal lane between the samples?
+            lo, internal = _leaves(sim, path, before, lo, hi)
+            if not internal.startswith(":"):
+                continue
+        if sim.crosses_roads(internal):
+            continue
+        exit_, _ = _leaves(sim, path, internal, lo, hi)
+        exit_ = exit_ % path.length if path.closed else exit_
+        if not exits or abs(exits[-1] - exit_) > 0.01:
+            exits.append(exit_)
+    return np.array(sorted(exits), dtype=float)
+
+
+def junction_map(sim: Simulation, path: DesiredPath,
+                 places: list[RoadPosition] | None = None) -> np.ndarray:
     """Where the desired path crosses SUMO junctions: for ``l = 0, 1, 2, ... m`` (one lap
     of a circuit) whether the point lies on a junction's internal lane or within
     :data:`JUNCTION_MARGIN` of a normal lane's end or start, widened by
@@ -76,22 +146,33 @@ def junction_map(sim: Simulation, path: DesiredPath) -> np.ndarray:
     (the Spreewaldring's 9.6 m) the nearest lane of a point already inside the junction is
     still the normal one, while SUMO places a vehicle there on an internal lane: matched to
     the nearest lane, a follower took the branch's internal lane and SUMO gave it the
-    branch as its route (off SUMO's lanes 1.8 s later)."""
-    l = np.arange(0.0, path.length, JUNCTION_STEP)
-    points = path.at(l)
-    lengths: dict[tuple[str, int], float] = {}
+    branch as its route (off SUMO's lanes 1.8 s later).
 
-    def near_junction(x: float, y: float) -> bool:
-        place = sim.road_position(x, y)
+    Only junctions that join or split roads count (:meth:`Simulation.crosses_roads`): at a
+    node where one road's geometry changes a pose lies on that road's lanes only, and
+    matched to the route just past some such nodes SUMO 1.28 holds the vehicle at the end
+    of the edge before (the test track's hairpin exit: up to 2.2 m to the side of its pose
+    for 13 steps, braked to 9.64 m/s). Those are matched to the route up to their
+    internal lane's end only (:func:`node_exits`)."""
+    places = path_places(sim, path) if places is None else places
+    lengths: dict[tuple[str, int], float] = {}
+    crossing: dict[tuple[str, bool], bool] = {}
+
+    def crosses(edge: str, end: bool) -> bool:
+        if (edge, end) not in crossing:
+            crossing[edge, end] = sim.crosses_roads(edge, end)
+        return crossing[edge, end]
+
+    def near_junction(place: RoadPosition) -> bool:
         if place.edge.startswith(":"):
-            return True
+            return crosses(place.edge, False)
         key = (place.edge, place.lane)
         if key not in lengths:
             lengths[key] = sim.lane_length(*key)
-        return place.pos < JUNCTION_MARGIN or place.pos > lengths[key] - JUNCTION_MARGIN
+        return (place.pos < JUNCTION_MARGIN and crosses(place.edge, False)) or \
+            (place.pos > lengths[key] - JUNCTION_MARGIN and crosses(place.edge, True))
 
-    inside = np.array([near_junction(x, y) for x, y in zip(points.x.tolist(),
-                                                           points.y.tolist())], dtype=bool)
+    inside = np.array([near_junction(place) for place in places], dtype=bool)
     reach = int(np.ceil(JUNCTION_MARGIN / JUNCTION_STEP))
     padded = np.concatenate((inside[-reach:], inside, inside[:reach])) if path.closed else \
         np.concatenate((np.zeros(reach, bool), inside, np.zeros(reach, bool)))
@@ -152,6 +233,8 @@ class Group:
         self.previous: np.ndarray | None = None
         self.chatter = 0
         self.junctions: np.ndarray | None = None
+        self.node_exits = np.zeros(0)
+        """Where the path leaves nodes that join no roads (:func:`node_exits`) [m]."""
         cap = config.platoon.max_lateral_acceleration
         self.speed_cap = None if cap is False else SpeedCap.of_path(
             path, float(cap), config.platoon.curve_deceleration)
@@ -184,7 +267,9 @@ class Group:
 
     def map_junctions(self, sim: Simulation) -> None:
         """Find where the group's desired path crosses junctions (see :meth:`on_route`)."""
-        self.junctions = junction_map(sim, self.path)
+        places = path_places(sim, self.path)
+        self.junctions = junction_map(sim, self.path, places)
+        self.node_exits = node_exits(sim, self.path, places)
 
     def on_route(self) -> np.ndarray | bool:
         """Per vehicle: match its pose to its own route (near a junction, where a pose lies
@@ -199,6 +284,16 @@ class Group:
         kernels.route_match(l, self.config.vehicle.cg_to_front_bumper, JUNCTION_STEP,
                             self.path.closed, junctions,
                             self.wide if np.ndim(self.wide) else NO_WIDE, out)
+        exits = self.node_exits
+        if len(exits):
+            # The pose being written is a step ahead of the arc length read before it.
+            front = l + self.config.vehicle.cg_to_front_bumper
+            if self.vx is not None:
+                front = front + self.vx * self.config.simulation.step
+            ahead = exits[None, :] - front[:, None]
+            if self.path.closed:
+                ahead = np.mod(ahead, self.path.length)
+            out |= np.any((ahead > 0.0) & (ahead <= NODE_APPROACH), axis=1)
         return out
 
     @property

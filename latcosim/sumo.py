@@ -295,6 +295,19 @@ class Simulation:
         edge, pos, lane = self._simulation.convertRoad(float(x_front), float(y_front))
         return RoadPosition(edge=edge, lane=int(lane), pos=float(pos))
 
+    def crosses_roads(self, edge: str, end: bool = False) -> bool:
+        """Whether the junction at an edge's start (``end``: its end; an internal edge's
+        own) joins or splits roads (more than one normal edge in or out). Only there does a
+        pose on its internal lanes lie on lanes of other connections too; elsewhere (a node
+        where one road's geometry changes) the internal lanes are those of the one road,
+        side by side."""
+        edges = self._sumo.edge
+        junction = edges.getToJunction(edge) if end else edges.getFromJunction(edge)
+        nodes = self._sumo.junction
+        incoming = [e for e in nodes.getIncomingEdges(junction) if not e.startswith(":")]
+        outgoing = [e for e in nodes.getOutgoingEdges(junction) if not e.startswith(":")]
+        return len(incoming) > 1 or len(outgoing) > 1
+
     def add_vehicle(self, vehicle_id: str, edges: list[str], type_id: str, lane: int,
                     pos: float, speed: float) -> None:
         """Add a vehicle on its own route, front bumper at ``pos`` [m] of ``lane``, SUMO's

@@ -101,30 +101,23 @@ def test_urban_map_is_the_internal_lanes_widened_by_five_metres(urban):
         assert (b - a) * group.JUNCTION_STEP == pytest.approx(hi - lo + 2 * margin, abs=2.0)
 
 
-def test_a_circuit_map_marks_the_start_junction_at_both_ends_and_only_junctions():
-    """The test track's start line sits on junction 'start': its margin is marked at both
-    ends of the lap's map, and nothing is marked farther than the margin from a junction
-    of the track. (That the padding of a circuit wraps round its start is held by
-    ``tests/unit/test_junctions.py``: here both ends lie on the junction's internal lane.)"""
-    import sumolib
-
+def test_a_circuit_of_one_road_has_no_junction_to_mark():
+    """Every node of the test track carries the one road on (one normal edge in, one out):
+    nowhere on the lap is a pose matched to the route, so SUMO's route matching cannot
+    misplace a vehicle past a node (the hairpin's exit, tests/integration/test_scenarios.py);
+    the urban tour's junctions are all marked (above)."""
     config = paper_config("paper_lfp_12")
     path = cosim.build_path(config)
     sim = start_simulation(config)
     try:
         marked = group.junction_map(sim, path)
+        internal = [e for e in sim._sumo.edge.getIDList() if e.startswith(":")]
+        crossing = [sim.crosses_roads(e) for e in internal]
     finally:
         sim.close()
-    assert path.closed
-    assert marked[:5].all() and marked[-5:].all()
-    net = sumolib.net.readNet(str(config.road.net), withInternal=True)
-    nodes = np.array([net.getNode(n).getCoord() for n in
-                      {net.getEdge(e).getToNode().getID() for e in config.road.route}])
-    l = np.arange(0.0, path.length, group.JUNCTION_STEP)
-    points = path.at(l)
-    to_node = np.min(np.hypot(points.x[:, None] - nodes[None, :, 0],
-                              points.y[:, None] - nodes[None, :, 1]), axis=1)
-    assert to_node[marked].max() < group.JUNCTION_MARGIN + 2.5     # lane centre 1.6 m off
+    assert path.closed and len(internal) >= 8            # a node per bend or straight
+    assert not any(crossing)
+    assert not marked.any()
 
 
 def test_route_matching_near_the_junction_in_a_run(monkeypatch):

@@ -42,20 +42,13 @@ def test_adopted_platoon_keeps_the_scenario_speed(adopted):
     assert speeds.min() > 9.5 and speeds.max() <= 10.0 + 1e-9
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "SUMO 1.28 moveToXY with keepRoute 3 (route matching, exact pose) just past the 0.3 m "
-    "internal lane :n_main_0_0 (hairpin -> main_straight) places the vehicle at the end of "
-    "hairpin_0 with a lateral offset of minus the distance past that end, step after step "
-    "(reproduced in plain libsumo without latcosim: a vehicle 0.03 m into main_straight_0 "
-    "moved to its own front pose goes to hairpin_0 at 77.968 m, offset -0.32 m, then -0.51, "
-    "-0.65 ...; keepRoute 2 places it right). For 13 steps (cav2: t = 102.49-102.61 s) SUMO "
-    "holds each vehicle up to 1.56 m to the right of its pose, overlapping the road's edge, "
-    "and brakes it at 9 m/s^2 for 4 steps: 9.64 m/s. latcosim sets keepRoute 3 near "
-    "junctions (Group.on_route)"))
 def test_adopted_platoon_holds_its_speed_through_the_hairpin_exit(adopted):
-    """The cav vehicles have maxSpeed 10 m/s and depart at it; in this run their only dips
-    are at the hairpin's exit (l = 963-985 m; cav1 and cav2 partly behind cav0's), where
-    SUMO brakes a vehicle it holds off its pose (the reason below)."""
+    """The cav vehicles have maxSpeed 10 m/s and depart at it, and nothing slows them: SUMO
+    keeps each where latcosim writes it. (SUMO 1.28's route matching, keepRoute 3, held
+    them at the hairpin's end for 13 steps past the 0.3 m internal lane to the main
+    straight, up to 1.56 m to the side of the pose, and braked them to 9.64 m/s; the test
+    track's nodes join no roads, so latcosim matches there to the nearest lane,
+    :func:`latcosim.group.junction_map`.)"""
     speeds = adopted.trajectory["speed"]
     assert speeds.min() == pytest.approx(10.0, abs=1e-9)
 

@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from latcosim.group import JUNCTION_MARGIN, WIDE_FRACTION, Group, junction_map
+from latcosim.group import JUNCTION_MARGIN, WIDE_FRACTION, Group, junction_map, node_exits
 from latcosim.path import DesiredPath
 from latcosim.sumo import RoadPosition
 
@@ -27,6 +27,9 @@ class Junctions:
         self.boxes = boxes
         self.edge_length = edge_length
 
+    crossing = True
+    """Whether the junction joins or splits roads (:meth:`Simulation.crosses_roads`)."""
+
     def road_position(self, x, y):
         inside = any(x0 <= x <= x1 and y0 <= y <= y1 for x0, x1, y0, y1 in self.boxes)
         if inside:
@@ -38,6 +41,9 @@ class Junctions:
 
     def lane_length(self, edge, lane):
         return 1e4 if self.edge_length is None else self.edge_length
+
+    def crosses_roads(self, edge, end=False):
+        return self.crossing
 
 
 def straight(length: float) -> DesiredPath:
@@ -134,13 +140,67 @@ def test_no_junction_no_mark():
     assert not junction_map(Junctions(), circle(20.0)).any()
 
 
-def group(junctions, l, closed: bool, wide=False, front: float = 2.2):
+def test_a_node_of_one_road_is_not_marked():
+    """The internal lanes of a node where no road joins or splits (a change of one road's
+    geometry) are not marked: the pose lies on that road's lanes only, and SUMO's nearest-lane
+    matching places it right where its route matching does not."""
+    sim = Junctions((60.5, 63.5, -5.0, 5.0))
+    sim.crossing = False
+    assert not junction_map(sim, straight(200.0)).any()
+
+
+def group(junctions, l, closed: bool, wide=False, front: float = 2.2, exits=(), vx=None,
+          length: float = 1000.0):
     """What ``Group.on_route`` reads of a group."""
     return SimpleNamespace(
         junctions=None if junctions is None else np.asarray(junctions, bool),
+        node_exits=np.asarray(exits, float), vx=None if vx is None else np.asarray(vx, float),
         platoon=SimpleNamespace(l=np.asarray(l, float)),
-        config=SimpleNamespace(vehicle=SimpleNamespace(cg_to_front_bumper=front)),
-        path=SimpleNamespace(closed=closed), wide=wide)
+        config=SimpleNamespace(vehicle=SimpleNamespace(cg_to_front_bumper=front),
+                               simulation=SimpleNamespace(step=0.01)),
+        path=SimpleNamespace(closed=closed, length=length), wide=wide)
+
+
+class Node(Junctions):
+    """A node of one road (no road joins or splits) whose internal lane ``:n_0`` fills
+    ``x0 <= x <= x1``, between edge ``a`` and edge ``b``."""
+
+    crossing = False
+
+    def __init__(self, x0, x1):
+        super().__init__()
+        self.x0, self.x1 = x0, x1
+
+    def road_position(self, x, y):
+        edge = "a" if x < self.x0 else ":n_0" if x <= self.x1 else "b"
+        return RoadPosition(edge=edge, lane=0, pos=0.0)
+
+
+@pytest.mark.parametrize("x0, x1", [(60.2, 60.5), (60.5, 63.5), (59.9, 61.2)])
+def test_a_node_exit_is_the_end_of_its_internal_lane_to_a_millimetre(x0, x1):
+    """Internal lanes shorter than the 1 m samples too (0.3 m between two samples)."""
+    exits = node_exits(Node(x0, x1), straight(200.0))
+    assert exits == pytest.approx([x1], abs=1e-3)
+
+
+def test_a_junction_of_roads_has_no_node_exit():
+    sim = Node(60.2, 60.5)
+    sim.crossing = True
+    assert len(node_exits(sim, straight(200.0))) == 0
+
+
+def test_poses_are_matched_to_the_route_up_to_a_node_exit_and_not_past_it():
+    """The window is the 6 m before the exit, read at the front bumper of the pose being
+    written (a step, vx dt = 0.1 m, ahead of the arc length read)."""
+    exit_ = 100.0
+    front = np.array([93.0, 94.5, 99.85, 99.95, 100.5])     # front bumper + 0.1 m: written
+    g = group(np.zeros(1000, bool), front - 2.2, closed=False, exits=[exit_],
+              vx=np.full(5, 10.0))
+    np.testing.assert_array_equal(Group.on_route(g), [False, True, True, False, False])
+    # On a circuit the window wraps round the start line.
+    g = group(np.zeros(1000, bool), np.array([996.0, 999.0, 1.5]) - 2.2, closed=True,
+              exits=[1.0], vx=np.full(3, 10.0))
+    np.testing.assert_array_equal(Group.on_route(g), [True, True, False])
 
 
 def test_on_route_reads_the_map_at_each_front_bumper():
