@@ -290,10 +290,12 @@ class Group:
             front = l + self.config.vehicle.cg_to_front_bumper
             if self.vx is not None:
                 front = front + self.vx * self.config.simulation.step
-            ahead = exits[None, :] - front[:, None]
+            length = self.path.length
             if self.path.closed:
-                ahead = np.mod(ahead, self.path.length)
-            out |= np.any((ahead > 0.0) & (ahead <= NODE_APPROACH), axis=1)
+                front = np.mod(front, length)
+            beyond = exits[0] + length if self.path.closed else np.inf
+            ahead = np.append(exits, beyond)[np.searchsorted(exits, front, side="right")]
+            out |= ahead - front <= NODE_APPROACH         # the next exit ahead, its window
         return out
 
     @property
