@@ -60,3 +60,20 @@ def test_a_follower_hidden_from_its_first_step_steers_on_the_pose_sensed_then():
                    gains.follower_look_ahead)
         assert command.columns["e_look_ahead"][j] == pytest.approx(o, abs=1e-12)
     np.testing.assert_array_equal(command.columns["sensing_valid"], [True, True, False])
+
+
+@pytest.mark.parametrize("leaders", [[True, False, False], [True, False, True, False]])
+def test_look_ahead_leaders_steer_by_the_papers_law(leaders):
+    """Every platoon's leader (one platoon, or two) steers ``-K_P e - K_D e_dot + k_ff kappa``
+    on the straight path (kappa = 0; e_lat = y, e_heading = psi, e_lat_dot = vx sin psi)."""
+    gains = ControllerGains(strategy="look_ahead")
+    n = len(leaders)
+    controller = LookAheadFollower(gains, P, np.array(leaders), 20.0, Information(path=PATH))
+    x = 100.0 - 20.0 * np.arange(n)
+    y = np.array([0.3, 0.0, -0.2, 0.1][:n])
+    psi = np.array([0.02, 0.0, -0.03, 0.0][:n])
+    command = controller.steer(observation(x, y, psi))
+    for j in np.flatnonzero(leaders):
+        expected = -(gains.k_p[0] * y[j] + gains.k_p[1] * psi[j]
+                     + gains.k_d[0] * 10.0 * np.sin(psi[j]))
+        assert command.steer[j] == pytest.approx(expected, abs=1e-12)
