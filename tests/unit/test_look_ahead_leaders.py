@@ -60,6 +60,7 @@ def test_a_follower_hidden_from_its_first_step_steers_on_the_pose_sensed_then():
                    gains.follower_look_ahead)
         assert command.columns["e_look_ahead"][j] == pytest.approx(o, abs=1e-12)
     np.testing.assert_array_equal(command.columns["sensing_valid"], [True, True, False])
+    assert command.columns["sensing_valid"].dtype == bool  # written as true/false
 
 
 @pytest.mark.parametrize("leaders", [[True, False, False], [True, False, True, False]])
