@@ -9,6 +9,8 @@ k_yaw r`` with ``e_f = y + a sin psi``.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -66,15 +68,21 @@ def test_a_follower_hidden_from_its_first_step_steers_on_the_pose_sensed_then():
 @pytest.mark.parametrize("leaders", [[True, False, False], [True, False, True, False]])
 def test_look_ahead_leaders_steer_by_the_papers_law(leaders):
     """Every platoon's leader (one platoon, or two) steers ``-K_P e - K_D e_dot + k_ff kappa``
-    on the straight path (kappa = 0; e_lat = y, e_heading = psi, e_lat_dot = vx sin psi)."""
-    gains = ControllerGains(strategy="look_ahead")
+    (e_lat = y, e_heading = psi, e_lat_dot = vx sin psi; on curvature kappa = 0.01 1/m, with
+    k_ff = L + K_us vx^2 - k_theta (b - m a vx^2 / (Cr L)), the steady-cornering closed form)."""
+    gains = ControllerGains(strategy="look_ahead", k_d=(0.2, 0.08))
     n = len(leaders)
     controller = LookAheadFollower(gains, P, np.array(leaders), 20.0, Information(path=PATH))
     x = 100.0 - 20.0 * np.arange(n)
     y = np.array([0.3, 0.0, -0.2, 0.1][:n])
     psi = np.array([0.02, 0.0, -0.03, 0.0][:n])
-    command = controller.steer(observation(x, y, psi))
+    kappa = 0.01
+    obs = dataclasses.replace(observation(x, y, psi), curvature=np.full(n, kappa))
+    command = controller.steer(obs)
+    vx, a, b = 10.0, P.cg_to_front_axle, P.cg_to_rear_axle
+    k_ff = P.wheelbase + P.understeer_gradient * vx**2 - gains.k_p[1] * (
+        b - P.mass * a * vx**2 / (P.cornering_rear * P.wheelbase))
     for j in np.flatnonzero(leaders):
         expected = -(gains.k_p[0] * y[j] + gains.k_p[1] * psi[j]
-                     + gains.k_d[0] * 10.0 * np.sin(psi[j]))
+                     + gains.k_d[0] * vx * np.sin(psi[j])) + k_ff * kappa
         assert command.steer[j] == pytest.approx(expected, abs=1e-12)
