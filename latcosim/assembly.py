@@ -198,9 +198,12 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
         return empty
     left = set(group.platoon.left)
     kept = [k for k, v in enumerate(recorder.ids) if v not in left]
-    reached = min((max(float(np.nanmax(part["l"])) if part["l"].notna().any() else -np.inf
-                       for part in recorder.frames([], ["l"], PIECE_STEPS, [k]))
-                   for k in kept), default=start)
+    reach = {recorder.ids[k]: max(float(np.nanmax(part["l"])) if part["l"].notna().any()
+                                  else -np.inf
+                                  for part in recorder.frames([], ["l"], PIECE_STEPS, [k]))
+             for k in kept}
+    planned = float(end)
+    reached = min(reach.values(), default=start)
     end = float(min(end, reached))
     if not end > start:
         return empty
@@ -226,6 +229,11 @@ def _group_tables(config: Config, group: Group, complete: bool, names: list[str]
     platoons = _verdicts(group, summary)
     window = {"start": start, "end": end,
               "full_lap": bool(group.plan.closed and complete)}
+    if end < planned - config.output.grid_spacing:
+        # A member fell behind (stopped, or crawled): the norms compare the members over
+        # the road all of them covered, which is shorter than planned.
+        window["planned_end"] = planned
+        window["cut_by"] = min(reach, key=reach.get)
     return {"trajectory": trajectory, "events": events, "errors": LazyTable(errors_parts),
             "summary": summary, "window": window, "platoons": platoons, "fallback": fallback,
             "saturation": saturation}

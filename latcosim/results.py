@@ -264,6 +264,11 @@ class Results:
         window = self.meta.get("window", {})
         if window:
             lines.append(f"window: l = {window['start']:.1f} .. {window['end']:.1f} m")
+            if "planned_end" in window:
+                lines.append(f"WINDOW CUT SHORT: planned to l = {window['planned_end']:.1f} m, "
+                             f"but {window['cut_by']} got only to {window['end']:.1f} m; the "
+                             "norms and the verdict compare the members over the shorter "
+                             "window")
         stable = self.meta.get("string_stable")
         if stable is not None:
             lines.append(

@@ -68,10 +68,26 @@ def _assert_accounted_for(row, meta):
     assert window["end"] > window["start"], window  # the verdict is over some road
 
 
+def _assert_window_told(folder: Path, meta):
+    """A window shorter than planned is said, naming the member that fell behind: from
+    the trajectory, the least far any member got is the window's end."""
+    import pandas as pd
+
+    reach = pd.read_csv(folder / "trajectory.csv").groupby("vehicle")["l"].max()
+    window = meta["window"]
+    if "planned_end" in window:
+        assert window["end"] < window["planned_end"], window
+        assert window["cut_by"] == reach.idxmin(), (window, reach)
+        assert window["end"] == pytest.approx(reach.min(), abs=1e-6), (window, reach)
+    else:
+        assert reach.min() >= window["end"] - 1e-6, (window, reach)
+
+
 @pytest.mark.parametrize(("name", "k"), list(_cases(ff=False)))
 def test_lfp_drives_the_router_routes(catalogue_routes, name, k, tmp_path):
     row, meta = _run(catalogue_routes, name, k, "lfp", tmp_path)
     _assert_accounted_for(row, meta)
+    _assert_window_told(tmp_path / "out", meta)
     summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
     assert len(summary) == 1 + catalogue.VEHICLES, summary
     assert row["leader_max_abs_e_lat"] < 0.3, row
@@ -82,6 +98,7 @@ def test_ff_keeps_every_member_on_the_router_routes(catalogue_routes, name, k, t
     """FF followers may run off the road (by design), but none may be lost."""
     row, meta = _run(catalogue_routes, name, k, "ff", tmp_path)
     _assert_accounted_for(row, meta)
+    _assert_window_told(tmp_path / "out", meta)
     summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
     assert len(summary) == 1 + catalogue.VEHICLES, summary
 
