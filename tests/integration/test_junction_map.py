@@ -4,8 +4,9 @@ network's internal lanes, and the per-vehicle choice of route matching in a run.
 The expectation is plain geometry from sumolib, not latcosim: the internal lanes of the
 connections the route takes between each pair of its edges (the chain of via lanes),
 sampled every 0.25 m and projected on the path by a nearest-point search near the junction.
-Where they cover the path, widened by the 5 m margin, is where the map must hold; more than
-a metre beyond that (the map's step), it must not.
+Where they cover the path, widened by the last and first 5 m of the normal lanes beside
+them and by the 5 m margin on top (``group.junction_map``), is where the map must hold;
+more than a metre beyond that (the map's step), it must not.
 """
 
 from __future__ import annotations
@@ -78,13 +79,13 @@ def urban():
     return config, path, marked, net
 
 
-def test_urban_map_is_the_internal_lanes_widened_by_five_metres(urban):
+def test_urban_map_is_the_internal_lanes_widened_by_ten_metres(urban):
     config, path, marked, net = urban
     spans = junction_spans(net, path, list(config.road.route))
     assert len(spans) == len(config.road.route) - 1 == 10       # every junction of the tour
     l = np.arange(0.0, path.length, group.JUNCTION_STEP)
     assert len(marked) == len(l)
-    margin = group.JUNCTION_MARGIN
+    margin = 2 * group.JUNCTION_MARGIN     # the lane ends beside, then the margin
     surely = np.zeros(len(l), bool)
     maybe = np.zeros(len(l), bool)
     for lo, hi in spans:
@@ -93,7 +94,7 @@ def test_urban_map_is_the_internal_lanes_widened_by_five_metres(urban):
         maybe |= (l >= lo - margin - 1.0) & (l <= hi + margin + 1.0)
     assert marked[surely].all(), l[surely & ~marked]
     assert not marked[~maybe].any(), l[marked & ~maybe]
-    # Each junction is one marked run, 10 m longer than its internal lanes.
+    # Each junction is one marked run, 20 m longer than its internal lanes.
     edges = np.diff(np.concatenate(([0], marked.astype(int), [0])))
     starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     assert len(starts) == len(spans)
@@ -123,7 +124,8 @@ def test_a_circuit_of_one_road_has_no_junction_to_mark():
 def test_route_matching_near_the_junction_in_a_run(monkeypatch):
     """Two vehicles through the right turn at c2 (b2_c2 -> c2_c1): every pose written within
     3 m of an internal lane of the network is matched to the vehicle's route, every pose
-    farther than 6.5 m from all of them to the nearest lane (nobody is half a lane off the
+    farther than 11.5 m from all of them (the lane ends beside, the margin, the map's step
+    and the front bumper's step ahead) to the nearest lane (nobody is half a lane off the
     path); SUMO keeps each vehicle on the route's edges and the turn's internal lane."""
     import sumolib
 
@@ -162,6 +164,6 @@ def test_route_matching_near_the_junction_in_a_run(monkeypatch):
     x, y, flag = (np.concatenate([w[k] for w in written]) for k in range(3))
     distance = np.min(np.hypot(x[:, None] - inner[None, :, 0], y[:, None] - inner[None, :, 1]),
                       axis=1)
-    assert (distance < 3.0).sum() > 200 and (distance > 6.5).sum() > 1000
+    assert (distance < 3.0).sum() > 200 and (distance > 11.5).sum() > 500
     assert flag[distance < 3.0].all()
-    assert not flag[distance > 6.5].any()
+    assert not flag[distance > 11.5].any()
