@@ -26,14 +26,12 @@ anywhere::
 
 from __future__ import annotations
 
-import argparse
-import re
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import study as shared
 
 HERE = Path(__file__).resolve().parent
 CONFIG = HERE.parent / "paper_ff.toml"
@@ -42,8 +40,6 @@ POSITION_NOISE = (0.0, 0.05, 0.2)
 """Standard deviations of the sensed position, per axis [m]."""
 HEADING_NOISE = (0.0, 0.01)
 """Standard deviations of the sensed yaw [rad]."""
-SEED = 42
-DURATION = re.compile(r"\(([0-9.]+) s\)")
 
 
 def grid(position=POSITION_NOISE, heading=HEADING_NOISE) -> list[dict]:
@@ -55,7 +51,7 @@ def overrides(case: dict, vehicles: int, occlusion: bool | None = None) -> list[
     """``--set`` style overrides of ``paper_ff.toml`` for one sensor (``occlusion`` None
     keeps the config's ``sensing.occlusion``)."""
     extra = [] if occlusion is None else [f"sensing.occlusion={str(occlusion).lower()}"]
-    return [f"simulation.seed={SEED}", f"platoon.vehicles={vehicles}", "output.figures=false",
+    return [f"simulation.seed={shared.SEED}", f"platoon.vehicles={vehicles}", "output.figures=false",
             f"sensing.position_noise={case['position_noise']!r}",
             f"sensing.heading_noise={case['heading_noise']!r}", *extra]
 
@@ -65,63 +61,39 @@ def tag(case: dict) -> str:
     return f"position{case['position_noise']:g}_heading{case['heading_noise']:g}"
 
 
-def seconds(events: pd.DataFrame, kind: str) -> float:
-    """Sum of the durations (in ``detail``) of the interval events of ``kind``."""
-    found = [DURATION.search(str(d)) for d in events.loc[events["kind"] == kind, "detail"]]
-    return float(sum(float(m.group(1)) for m in found if m))
+def measure(case: dict, results) -> tuple[dict, pd.DataFrame]:
+    """The row's fields and the per-vehicle summary (with the case's values and
+    ``complete``) of one finished run."""
+    summary = results.summary
+    events = results.events
+    if events is None:
+        events = pd.DataFrame(columns=["kind", "detail"])
+    l2 = summary["l2_e_lat"].to_numpy() if len(summary) else np.array([np.nan])
+    ratios = summary["ratio_e_lat"].iloc[1:] if len(summary) else pd.Series(dtype=float)
+    fields = {
+        "l2_first": float(l2[0]),
+        "l2_last": float(l2[-1]),
+        "growth": float(l2[-1] / l2[0]) if l2[0] else np.nan,
+        "max_ratio_e_lat": float(ratios.max()) if len(ratios) else np.nan,
+        "max_abs_e_lat": float(summary["max_abs_e_lat"].max()) if len(summary) else np.nan,
+        "lane_departures": int((events["kind"] == "lane_departure").sum()),
+        "sensing_fallback_s": round(shared.event_seconds(events, "sensing_fallback")[0], 2),
+        "off_road": len(results.meta.get("off_road", [])),
+    }
+    return fields, summary.assign(**case, complete=results.complete)
 
 
 def run_case(case: dict, vehicles: int, keep: Path | None = None,
              occlusion: bool | None = None) -> tuple[dict, pd.DataFrame]:
     """Run one sensor setting; returns its row and its per-vehicle summary. With ``keep``, the
     run's whole results folder is written to ``keep/<tag>``."""
-    from latcosim import config as configuration
-    from latcosim import cosim
-
-    row = dict(case)
-    wall = time.perf_counter()
-    try:
-        config = configuration.load_file(CONFIG, overrides(case, vehicles, occlusion))
-        results = cosim.run(config, progress=False)
-    except Exception as exc:  # noqa: BLE001 - one failed run must not end the study
-        row.update(complete=False, message=f"{type(exc).__name__}: {exc}",
-                   wall_s=round(time.perf_counter() - wall, 1))
-        return row, pd.DataFrame()
-    if keep is not None:
-        results.export(keep / tag(case))
-    summary = results.summary
-    events = results.events
-    if events is None:
-        events = pd.DataFrame(columns=["kind", "detail"])
-    stable = results.meta.get("string_stable") or {}
-    l2 = summary["l2_e_lat"].to_numpy() if len(summary) else np.array([np.nan])
-    ratios = summary["ratio_e_lat"].iloc[1:] if len(summary) else pd.Series(dtype=float)
-    row.update(
-        complete=results.complete,
-        string_stable_e_lat=stable.get("e_lat"),
-        l2_first=float(l2[0]),
-        l2_last=float(l2[-1]),
-        growth=float(l2[-1] / l2[0]) if l2[0] else np.nan,
-        max_ratio_e_lat=float(ratios.max()) if len(ratios) else np.nan,
-        max_abs_e_lat=float(summary["max_abs_e_lat"].max()) if len(summary) else np.nan,
-        lane_departures=int((events["kind"] == "lane_departure").sum()),
-        sensing_fallback_s=round(seconds(events, "sensing_fallback"), 2),
-        off_road=len(results.meta.get("off_road", [])),
-        wall_s=round(time.perf_counter() - wall, 1),
-        message=results.meta.get("message", ""),
-    )
-    per_vehicle = summary.assign(**case, complete=results.complete)
-    return row, per_vehicle
+    return shared.run_case(case, CONFIG, overrides(case, vehicles, occlusion), measure,
+                           None if keep is None else keep / tag(case))
 
 
 def plot(per_vehicle: pd.DataFrame, path: Path) -> Path:
     """``l2_e_lat`` against the vehicle index, one line per noise setting."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = shared.figure()
     if len(per_vehicle):
         for (p, h), group in per_vehicle.groupby(["position_noise", "heading_noise"], sort=True):
             group = group.sort_values("index")
@@ -136,12 +108,7 @@ def plot(per_vehicle: pd.DataFrame, path: Path) -> Path:
     ax.set_ylabel(r"$\|e_{lat}\|_2$ [m$^{3/2}$]")
     ax.set_title("FF, test track, 10 m/s, 20 m apart: sensor noise")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return shared.save_figure(fig, ax, path)
 
 
 COLUMNS = ["position_noise", "heading_noise", "complete", "string_stable_e_lat", "l2_first",
@@ -149,57 +116,38 @@ COLUMNS = ["position_noise", "heading_noise", "complete", "string_stable_e_lat",
            "sensing_fallback_s", "off_road", "wall_s", "message"]
 
 
+def describe(case: dict, row: dict) -> str:
+    """Progress line of one run."""
+    return (f"position noise {case['position_noise']:g} m, heading noise "
+            f"{case['heading_noise']:g} rad: growth {row.get('growth', np.nan):.3g}")
+
+
 def study(out: Path, vehicles: int, position=POSITION_NOISE, heading=HEADING_NOISE,
           quiet: bool = False, keep_runs: bool = False,
           occlusion: bool | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run the grid, write ``runs.csv``, ``per_vehicle.csv`` and the figure into ``out``
     (with ``keep_runs``, every run's results folder into ``out/runs``)."""
-    rows, summaries = [], []
-    cases = grid(position, heading)
-    for k, case in enumerate(cases, 1):
-        row, per_vehicle = run_case(case, vehicles, out / "runs" if keep_runs else None,
-                                    occlusion)
-        rows.append(row)
-        summaries.append(per_vehicle)
-        if not quiet:
-            print(f"[{k}/{len(cases)}] position noise {case['position_noise']:g} m, heading "
-                  f"noise {case['heading_noise']:g} rad: growth {row.get('growth', np.nan):.3g}"
-                  f" ({row['wall_s']:.0f} s)", flush=True)
-    table = pd.DataFrame(rows).reindex(columns=COLUMNS)
-    per_vehicle = pd.concat(summaries, ignore_index=True)
-    out.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out / "runs.csv", index=False)
-    per_vehicle.to_csv(out / "per_vehicle.csv", index=False)
+    keep = out / "runs" if keep_runs else None
+    table, per_vehicle = shared.run_grid(
+        grid(position, heading), lambda case: run_case(case, vehicles, keep, occlusion),
+        describe, COLUMNS, quiet)
+    shared.write_tables(out, table, per_vehicle)
     plot(per_vehicle, out / "l2_along_platoon.png")
     return table, per_vehicle
 
 
-def parse_args(argv=None) -> argparse.Namespace:
-    """Command-line options."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help="results folder (default: results/mixed_traffic/sensing_study)")
-    parser.add_argument("--vehicles", type=int, default=6, help="platoon size (default 6)")
-    parser.add_argument("--position-noise", type=float, nargs="+", default=list(POSITION_NOISE),
-                        help="position noise standard deviations [m] (default 0 0.05 0.2)")
-    parser.add_argument("--heading-noise", type=float, nargs="+", default=list(HEADING_NOISE),
-                        help="heading noise standard deviations [rad] (default 0 0.01)")
-    parser.add_argument("--no-occlusion", action="store_true",
-                        help="set sensing.occlusion = false (only noise, no hidden predecessor)")
-    parser.add_argument("--keep-runs", action="store_true",
-                        help="also write every run's results folder into OUT/runs/")
-    parser.add_argument("--quiet", action="store_true", help="no per-run progress lines")
-    return parser.parse_args(argv)
+AXES = [
+    ("--position-noise", POSITION_NOISE,
+     "position noise standard deviations [m] (default 0 0.05 0.2)"),
+    ("--heading-noise", HEADING_NOISE,
+     "heading noise standard deviations [rad] (default 0 0.01)"),
+]
+"""The grid's command-line options: flag, default values, help."""
+SWITCH = ("--no-occlusion", "set sensing.occlusion = false (only noise, no hidden predecessor)")
 
 
-def main(argv=None) -> int:
-    """Run the study and print its tables; status 1 when a run did not complete."""
-    args = parse_args(argv)
-    out = args.out.resolve()
-    start = time.perf_counter()
-    table, per_vehicle = study(out, args.vehicles, tuple(args.position_noise),
-                               tuple(args.heading_noise), args.quiet, args.keep_runs,
-                               False if args.no_occlusion else None)
+def show(table: pd.DataFrame, per_vehicle: pd.DataFrame) -> None:
+    """Print the table of runs and ``l2_e_lat`` per vehicle."""
     print(table.drop(columns=["message"]).to_string(index=False,
                                                     float_format=lambda v: f"{v:.4g}"))
     if len(per_vehicle):
@@ -208,12 +156,18 @@ def main(argv=None) -> int:
         wide.columns = [f"v{i}" for i in wide.columns]
         print("\nl2_e_lat per vehicle [m^1.5]:")
         print(wide.to_string(float_format=lambda v: f"{v:.4g}"))
-    print(f"results: {out} ({time.perf_counter() - start:.0f} s)")
-    failed = table[~table["complete"].map(lambda v: v is True)]
-    for _, row in failed.iterrows():
-        print(f"incomplete: position noise {row['position_noise']:g}, heading noise "
-              f"{row['heading_noise']:g}: {row['message']}", file=sys.stderr)
-    return 1 if len(failed) else 0
+
+
+def main(argv=None) -> int:
+    """Run the study and print its tables; status 1 when a run did not complete."""
+    args = shared.parse_args(argv, __doc__.split("\n\n")[0], DEFAULT_OUT,
+                             "results/mixed_traffic/sensing_study", AXES, SWITCH)
+    return shared.main(
+        args, lambda out, a: study(out, a.vehicles, tuple(a.position_noise),
+                                   tuple(a.heading_noise), a.quiet, a.keep_runs,
+                                   False if a.no_occlusion else None),
+        show, lambda row: f"position noise {row['position_noise']:g}, heading noise "
+                          f"{row['heading_noise']:g}")
 
 
 if __name__ == "__main__":

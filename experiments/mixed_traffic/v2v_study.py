@@ -27,14 +27,12 @@ prints the table. Run from anywhere::
 
 from __future__ import annotations
 
-import argparse
-import re
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import study as shared
 
 HERE = Path(__file__).resolve().parent
 CONFIG = HERE.parent / "paper_lfp.toml"
@@ -45,8 +43,6 @@ LOSSES = (0.0, 0.2, 0.5)
 """Long-run fractions of lost messages."""
 BURSTY = (0.2, 10.0)
 """The bursty case: loss 0.2 in bursts of mean length 10 messages."""
-SEED = 42
-DURATION = re.compile(r"\(([0-9.]+) s\)")
 
 
 def grid(delays=DELAYS, losses=LOSSES, bursty=BURSTY) -> list[dict]:
@@ -60,7 +56,7 @@ def grid(delays=DELAYS, losses=LOSSES, bursty=BURSTY) -> list[dict]:
 
 def overrides(case: dict, vehicles: int) -> list[str]:
     """``--set`` style overrides of ``paper_lfp.toml`` for one channel."""
-    return [f"simulation.seed={SEED}", f"platoon.vehicles={vehicles}", "output.figures=false",
+    return [f"simulation.seed={shared.SEED}", f"platoon.vehicles={vehicles}", "output.figures=false",
             f"v2v.delay={case['delay']!r}", f"v2v.loss={case['loss']!r}",
             f"v2v.burst={case['burst']!r}"]
 
@@ -74,9 +70,7 @@ def fallback_seconds(results, kind: str = "v2v_fallback", column: str = "v2v_val
     """
     events = getattr(results, "events", None)
     if events is not None:
-        rows = events[events["kind"] == kind]
-        found = [DURATION.search(str(d)) for d in rows["detail"]]
-        return float(sum(float(m.group(1)) for m in found if m)), len(rows)
+        return shared.event_seconds(events, kind)
     step = float(results.meta["config"]["simulation"]["step"])
     seconds, count = 0.0, 0
     for _, log in results.trajectory.groupby("vehicle", sort=False):
@@ -105,44 +99,33 @@ def v2v_share(trajectory: pd.DataFrame) -> float:
     return float(followers["v2v_valid"].astype(bool).mean())
 
 
+def measure(case: dict, results) -> tuple[dict, pd.DataFrame]:
+    """The row's fields and the per-vehicle summary (with the case's channel) of one
+    finished run."""
+    summary = results.summary
+    seconds, intervals = fallback_seconds(results)
+    followers = summary["ratio_e_lat"].iloc[1:] if len(summary) else pd.Series(dtype=float)
+    l2_first = float(summary["l2_e_lat"].iloc[0]) if len(summary) else np.nan
+    l2_last = float(summary["l2_e_lat"].iloc[-1]) if len(summary) else np.nan
+    fields = {
+        "max_ratio_e_lat": float(followers.max()) if len(followers) else np.nan,
+        "worst_follower": (str(summary.loc[followers.idxmax(), "vehicle"])
+                           if len(followers) else ""),
+        "l2_first": l2_first,
+        "l2_last": l2_last,
+        "last_over_first": l2_last / l2_first if l2_first else np.nan,
+        "v2v_fallback_s": round(seconds, 2),
+        "v2v_fallback_intervals": intervals,
+        "v2v_share": round(v2v_share(results.trajectory), 4),
+    }
+    return fields, summary.assign(**{k: case[k] for k in ("delay", "loss", "burst")})
+
+
 def run_case(case: dict, vehicles: int, keep: Path | None = None) -> tuple[dict, pd.DataFrame]:
     """Run one channel; returns its row and its per-vehicle summary. With ``keep``, the run's
     whole results folder is written to ``keep/<tag>``."""
-    from latcosim import config as configuration
-    from latcosim import cosim
-
-    row = dict(case)
-    wall = time.perf_counter()
-    try:
-        config = configuration.load_file(CONFIG, overrides(case, vehicles))
-        results = cosim.run(config, progress=False)
-    except Exception as exc:  # noqa: BLE001 - one failed run must not end the study
-        row.update(complete=False, message=f"{type(exc).__name__}: {exc}",
-                   wall_s=round(time.perf_counter() - wall, 1))
-        return row, pd.DataFrame()
-    if keep is not None:
-        results.export(keep / tag(case))
-    summary = results.summary
-    stable = results.meta.get("string_stable") or {}
-    seconds, intervals = fallback_seconds(results)
-    followers = summary["ratio_e_lat"].iloc[1:] if len(summary) else pd.Series(dtype=float)
-    row.update(
-        complete=results.complete,
-        string_stable_e_lat=stable.get("e_lat"),
-        max_ratio_e_lat=float(followers.max()) if len(followers) else np.nan,
-        worst_follower=(str(summary.loc[followers.idxmax(), "vehicle"])
-                        if len(followers) else ""),
-        l2_first=float(summary["l2_e_lat"].iloc[0]) if len(summary) else np.nan,
-        l2_last=float(summary["l2_e_lat"].iloc[-1]) if len(summary) else np.nan,
-        v2v_fallback_s=round(seconds, 2),
-        v2v_fallback_intervals=intervals,
-        v2v_share=round(v2v_share(results.trajectory), 4),
-        wall_s=round(time.perf_counter() - wall, 1),
-        message=results.meta.get("message", ""),
-    )
-    row["last_over_first"] = row["l2_last"] / row["l2_first"] if row["l2_first"] else np.nan
-    per_vehicle = summary.assign(**{k: case[k] for k in ("delay", "loss", "burst")})
-    return row, per_vehicle
+    return shared.run_case(case, CONFIG, overrides(case, vehicles), measure,
+                           None if keep is None else keep / tag(case))
 
 
 def time_gap(vehicles: int) -> float:
@@ -156,12 +139,7 @@ def time_gap(vehicles: int) -> float:
 
 def plot(table: pd.DataFrame, path: Path) -> Path:
     """Max follower ratio against delay, one line per loss, with the unit line."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = shared.figure()
     for (loss, burst), group in table.groupby(["loss", "burst"], sort=True):
         group = group.sort_values("delay")
         label = f"loss {loss:g}" + (f", bursts of {burst:g}" if burst > 1.0 else "")
@@ -177,12 +155,7 @@ def plot(table: pd.DataFrame, path: Path) -> Path:
     vehicles = int(table.attrs.get("vehicles", 0))
     ax.set_title(f"LFP, test track, {vehicles} vehicles at 10 m/s, 20 m apart")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return shared.save_figure(fig, ax, path)
 
 
 COLUMNS = ["delay", "loss", "burst", "complete", "string_stable_e_lat", "max_ratio_e_lat",
@@ -190,55 +163,37 @@ COLUMNS = ["delay", "loss", "burst", "complete", "string_stable_e_lat", "max_rat
            "v2v_fallback_intervals", "v2v_share", "wall_s", "message"]
 
 
+def describe(case: dict, row: dict) -> str:
+    """Progress line of one run."""
+    return (f"delay {case['delay']:g} s, loss {case['loss']:g}, burst {case['burst']:g}: "
+            f"max ratio {row.get('max_ratio_e_lat', np.nan):.4f}")
+
+
 def study(out: Path, vehicles: int, delays=DELAYS, losses=LOSSES, bursty=BURSTY,
           quiet: bool = False, keep_runs: bool = False) -> pd.DataFrame:
     """Run the grid, write ``runs.csv``, ``per_vehicle.csv`` and the figure into ``out``
     (with ``keep_runs``, every run's results folder into ``out/runs``)."""
-    rows, summaries = [], []
-    cases = grid(delays, losses, bursty)
-    for k, case in enumerate(cases, 1):
-        row, per_vehicle = run_case(case, vehicles, out / "runs" if keep_runs else None)
-        rows.append(row)
-        summaries.append(per_vehicle)
-        if not quiet:
-            print(f"[{k}/{len(cases)}] delay {case['delay']:g} s, loss {case['loss']:g}, "
-                  f"burst {case['burst']:g}: max ratio {row.get('max_ratio_e_lat', np.nan):.4f}"
-                  f" ({row['wall_s']:.0f} s)", flush=True)
-    table = pd.DataFrame(rows).reindex(columns=COLUMNS)
+    keep = out / "runs" if keep_runs else None
+    table, per_vehicle = shared.run_grid(
+        grid(delays, losses, bursty), lambda case: run_case(case, vehicles, keep), describe,
+        COLUMNS, quiet)
     table.attrs["vehicles"] = vehicles
     table.attrs["time_gap"] = time_gap(vehicles)
-    out.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out / "runs.csv", index=False)
-    pd.concat(summaries, ignore_index=True).to_csv(out / "per_vehicle.csv", index=False)
+    shared.write_tables(out, table, per_vehicle)
     plot(table, out / "max_ratio_vs_delay.png")
     return table
 
 
-def parse_args(argv=None) -> argparse.Namespace:
-    """Command-line options."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help="results folder (default: results/mixed_traffic/v2v_study)")
-    parser.add_argument("--vehicles", type=int, default=6, help="platoon size (default 6)")
-    parser.add_argument("--delays", type=float, nargs="+", default=list(DELAYS),
-                        help="fixed V2V delays [s] (default 0 0.1 0.3 1.0)")
-    parser.add_argument("--losses", type=float, nargs="+", default=list(LOSSES),
-                        help="independent loss fractions (default 0 0.2 0.5)")
-    parser.add_argument("--no-bursty", action="store_true",
-                        help="leave out the bursty case (loss 0.2, bursts of 10)")
-    parser.add_argument("--keep-runs", action="store_true",
-                        help="also write every run's results folder into OUT/runs/")
-    parser.add_argument("--quiet", action="store_true", help="no per-run progress lines")
-    return parser.parse_args(argv)
+AXES = [
+    ("--delays", DELAYS, "fixed V2V delays [s] (default 0 0.1 0.3 1.0)"),
+    ("--losses", LOSSES, "independent loss fractions (default 0 0.2 0.5)"),
+]
+"""The grid's command-line options: flag, default values, help."""
+SWITCH = ("--no-bursty", "leave out the bursty case (loss 0.2, bursts of 10)")
 
 
-def main(argv=None) -> int:
-    """Run the study and print its table; status 1 when a run did not complete."""
-    args = parse_args(argv)
-    out = args.out.resolve()
-    start = time.perf_counter()
-    table = study(out, args.vehicles, tuple(args.delays), tuple(args.losses),
-                  None if args.no_bursty else BURSTY, args.quiet, args.keep_runs)
+def show(table: pd.DataFrame, _per_vehicle=None) -> None:
+    """Print the table of runs and where string stability in e_lat was lost first."""
     shown = table.drop(columns=["message", "l2_first", "l2_last"])
     print(shown.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     unstable = table[table["string_stable_e_lat"].map(lambda v: v is False)]
@@ -248,12 +203,17 @@ def main(argv=None) -> int:
               f"loss {first['loss']:g} (burst {first['burst']:g})")
     else:
         print("string stable in e_lat in every run of the grid")
-    print(f"results: {out} ({time.perf_counter() - start:.0f} s)")
-    failed = table[~table["complete"].map(lambda v: v is True)]
-    for _, row in failed.iterrows():
-        print(f"incomplete: delay {row['delay']:g}, loss {row['loss']:g}: {row['message']}",
-              file=sys.stderr)
-    return 1 if len(failed) else 0
+
+
+def main(argv=None) -> int:
+    """Run the study and print its table; status 1 when a run did not complete."""
+    args = shared.parse_args(argv, __doc__.split("\n\n")[0], DEFAULT_OUT,
+                             "results/mixed_traffic/v2v_study", AXES, SWITCH)
+    return shared.main(
+        args, lambda out, a: (study(out, a.vehicles, tuple(a.delays), tuple(a.losses),
+                                    None if a.no_bursty else BURSTY, a.quiet, a.keep_runs),
+                              None),
+        show, lambda row: f"delay {row['delay']:g}, loss {row['loss']:g}")
 
 
 if __name__ == "__main__":
