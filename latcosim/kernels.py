@@ -10,15 +10,22 @@ results agree to the last bit or within 1e-12.
 
 Compiled once per machine: ``cache=True`` keeps the machine code next to this file
 (``__pycache__``); :func:`compile_seconds` reports what the first import of a fresh cache
-costs (see ``latcosim bench``). Units as in the modules that call them: positions [m], angles
+costs (see ``latcosim bench``). The kernels are written as plain functions and compiled by
+name at the end of the module (:data:`KERNELS`, :data:`INLINED`), not decorated: mutmut
+mutates only undecorated functions, and with ``NUMBA_DISABLE_JIT=1`` (``njit`` then returns
+the function itself) its mutants run as Python (tests/README.md). A kernel calling another
+finds the other's compiled dispatcher in the module's globals when it is compiled (at its
+first call, after the module has run). Units as in the modules that call them: positions [m], angles
 [rad], speeds [m/s], arc lengths [m].
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -28,7 +35,6 @@ TWO_PI = 2.0 * math.pi
 # Scalar helpers (numpy's semantics, so results stay the same as the numpy code's).
 
 
-@njit(cache=True, inline="always")
 def _mod(a, b):
     """``np.mod(a, b)`` for floats (the sign of ``b``), as numpy computes it."""
     m = np.fmod(a, b)
@@ -40,13 +46,11 @@ def _mod(a, b):
     return m
 
 
-@njit(cache=True, inline="always")
 def wrap(angle):
     """An angle [rad] wrapped to (-pi, pi] (:func:`latcosim.path.wrap_angle`)."""
     return math.pi - _mod(math.pi - angle, TWO_PI)
 
 
-@njit(cache=True, inline="always")
 def _floor_div(i, n):
     """Python's ``i // n`` and ``i % n`` for ints (``n > 0``)."""
     q = i // n
@@ -59,7 +63,6 @@ def _floor_div(i, n):
 # the path), closed (1.0 / 0.0), turn (heading gain of a lap [rad]), length [m].
 
 
-@njit(cache=True)
 def _interpolate_one(l, samples, meta):
     """``(x, y, heading, curvature)`` at arc length ``l`` [m], linear between samples."""
     spacing, n, closed, turn = meta[0], int(meta[3]), meta[4] != 0.0, meta[5]
@@ -81,14 +84,12 @@ def _interpolate_one(l, samples, meta):
             c0 + f * (c1 - c0))
 
 
-@njit(cache=True)
 def interpolate_path(l, samples, meta, out):
     """Rows ``(x, y, heading, curvature)`` at arc lengths ``l`` (n,), into ``out`` (4, n)."""
     for j in range(l.size):
         out[0, j], out[1, j], out[2, j], out[3, j] = _interpolate_one(l[j], samples, meta)
 
 
-@njit(cache=True)
 def _project_one(px, py, hint, segments, meta):
     """Closest point of ``(px, py)`` on the segments searched around ``hint``: its arc
     length [m] and signed offset [m] (left positive)."""
@@ -118,7 +119,6 @@ def _project_one(px, py, hint, segments, meta):
     return (start + best + best_t) * spacing, offset
 
 
-@njit(cache=True)
 def project_path(px, py, hint, segments, samples, meta, out):
     """:meth:`latcosim.path.DesiredPath.project`: rows ``(l, e_lat, heading, curvature)``
     of each point, into ``out`` (4, n)."""
@@ -136,7 +136,6 @@ OBS_E_LAT_RATE, OBS_E_HEADING_RATE, OBS_L_RATE, OBS_CURVATURE, OBS_HEADING = ran
 OBS_ROWS = 14
 
 
-@njit(cache=True, inline="always")
 def _rates(e_lat, e_heading, curvature, vx, vy, r):
     """:func:`latcosim.tracking.error_rates` of one vehicle: ``(d e_lat/dt, d e_heading/dt,
     dl/dt)``."""
@@ -145,7 +144,6 @@ def _rates(e_lat, e_heading, curvature, vx, vy, r):
     return vx * sin + vy * cos, r - curvature * l_rate, l_rate
 
 
-@njit(cache=True)
 def error_rates(e_lat, e_heading, curvature, vx, vy, r):
     """Rows ``(d e_lat/dt, d e_heading/dt, dl/dt)`` (3, n) of
     :func:`latcosim.tracking.error_rates`."""
@@ -156,7 +154,6 @@ def error_rates(e_lat, e_heading, curvature, vx, vy, r):
     return out
 
 
-@njit(cache=True)
 def track(state, vx, hint, segments, samples, meta, out):
     """Step 2 of the loop for a group: the C.G.s (rows of ``state``: X, Y, psi, vy, r)
     projected on the desired path around ``hint``, the errors and their rates, packed as
@@ -183,7 +180,6 @@ def track(state, vx, hint, segments, samples, meta, out):
 # k_ld[0..w); ``vehicle``: a, b, Cf, Cr, m, Iz.
 
 
-@njit(cache=True, inline="always")
 def _feedback(gains, e_lat, e_heading, e_lat_rate, e_heading_rate):
     """``-K_P e - K_D e_dot`` (:func:`controllers.base.feedback`)."""
     total = gains[0] * e_lat + gains[1] * e_heading
@@ -194,14 +190,12 @@ def _feedback(gains, e_lat, e_heading, e_lat_rate, e_heading_rate):
     return -total
 
 
-@njit(cache=True, inline="always")
 def _k_ff(vehicle, vx, k_theta):
     """:func:`controllers.gains.feedforward_gain` [m] at speed ``vx``."""
     a, b, cf, cr, m = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4]
     return a + b + m * (vx * vx) / (a + b) * (b / cf - a / cr + a / cr * k_theta) - b * k_theta
 
 
-@njit(cache=True)
 def feedforward_gains(vehicle, vx, k_theta, k_ff):
     """k_ff [m] per vehicle: ``k_ff`` if it is finite, else from the speed."""
     out = np.empty(vx.size)
@@ -215,7 +209,6 @@ def feedforward_gains(vehicle, vx, k_theta, k_ff):
 # sample k of a row in slot k % capacity; ``count`` samples so far per row.
 
 
-@njit(cache=True)
 def append_rows(values, count, newest, mask, sample):
     """Append ``sample[row]`` to the rows where ``mask``; returns the fewest and most
     samples of any row."""
@@ -236,7 +229,6 @@ def append_rows(values, count, newest, mask, sample):
     return fewest, most
 
 
-@njit(cache=True, inline="always")
 def _clip_sample(k, count, capacity):
     """Sample number ``k`` clipped to a row's stored ones."""
     oldest = max(count - capacity, 0)
@@ -244,7 +236,6 @@ def _clip_sample(k, count, capacity):
     return min(max(k, oldest), newest)
 
 
-@njit(cache=True)
 def receive_messages(values, count, pointer, l, width):
     """:meth:`latcosim.v2v.MessageBuffers.receive`: the messages bracketing each row's arc
     length ``l`` [m] among ``width`` from two before its pointer, interpolated (rows x
@@ -287,7 +278,6 @@ def receive_messages(values, count, pointer, l, width):
     return mixed, valid
 
 
-@njit(cache=True)
 def lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, count, pointer,
               buffer_width, out, valid, outgoing):
     """The LFP law of a group (:class:`controllers.learn_from_predecessor.
@@ -333,7 +323,6 @@ def lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, coun
                              obs[OBS_E_LAT_RATE, j], obs[OBS_E_HEADING_RATE, j]) + u_l[j]
 
 
-@njit(cache=True)
 def send_messages(values, count, newest, sample, min_spacing, delivered):
     """:meth:`latcosim.v2v.MessageBuffers.send` of packed messages ``sample`` (rows x (l,
     channels...)): kept on the rows ``delivered`` where the sender's ``l`` advanced by
@@ -345,7 +334,6 @@ def send_messages(values, count, newest, sample, min_spacing, delivered):
     return append_rows(values, count, newest, mask, sample)
 
 
-@njit(cache=True)
 def record_poses(values, count, newest, x, y, psi, visible, min_spacing):
     """:meth:`latcosim.sensing.RecordedPaths.record`: append the sensed poses where the
     predecessor moved ``min_spacing`` [m] since the last recorded one (or the row is empty)
@@ -363,7 +351,6 @@ def record_poses(values, count, newest, x, y, psi, visible, min_spacing):
     return append_rows(values, count, newest, mask, sample)
 
 
-@njit(cache=True, inline="always")
 def _segment_d2(values, row, k0, k1, capacity, px, py):
     """Squared distance of ``(px, py)`` from the segment between samples ``k0, k1`` of a
     row, and the fraction along it."""
@@ -385,7 +372,6 @@ LOCAL_REACH = 8
 stops (:func:`project_recorded`)."""
 
 
-@njit(cache=True)
 def project_recorded(values, count, pointer, px, py, psi, back, width, span, local, out):
     """:meth:`latcosim.sensing.RecordedPaths.project`: rows ``(s, e_lat, e_heading,
     curvature)`` of the followers' C.G.s on their recorded paths, into ``out`` (4, rows);
@@ -460,7 +446,6 @@ def project_recorded(values, count, pointer, px, py, psi, back, width, span, loc
         out[2, row], out[3, row] = wrap(psi[row] - psi_ref), curvature
 
 
-@njit(cache=True)
 def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference, steer):
     """The FF law's steering [rad] (:class:`controllers.feedback_feedforward.
     FeedbackFeedforward`): leaders on the desired path (packed observation ``obs``),
@@ -486,7 +471,6 @@ def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference, 
 # The dynamic bicycle with linear tyres (:func:`latcosim.vehicle.step`).
 
 
-@njit(cache=True)
 def bicycle_step(state, delta, steer_rate, vx, substeps, h, v_min, vehicle):
     """:func:`bicycle_step_into` a new array (n, 5)."""
     out = np.empty((vx.size, 5))
@@ -494,7 +478,6 @@ def bicycle_step(state, delta, steer_rate, vx, substeps, h, v_min, vehicle):
     return out
 
 
-@njit(cache=True)
 def bicycle_step_into(state, delta, steer_rate, vx, substeps, h, v_min, vehicle, out):
     """RK4 in ``substeps`` sub-steps of ``h`` [s] of the paper's model for each vehicle
     (rows of ``state``: X, Y, psi, vy, r), the steering ramping from ``delta`` at
@@ -544,7 +527,6 @@ def bicycle_step_into(state, delta, steer_rate, vx, substeps, h, v_min, vehicle,
         out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4] = x, y, psi, vy, r
 
 
-@njit(cache=True)
 def steer_hold(command, previous, has_previous, max_steer, dt):
     """:func:`steer_hold_into` new arrays: ``(steer, ramp)``."""
     steer, ramp = np.empty(command.size), np.empty(command.size)
@@ -552,7 +534,6 @@ def steer_hold(command, previous, has_previous, max_steer, dt):
     return steer, ramp
 
 
-@njit(cache=True)
 def steer_hold_into(command, previous, has_previous, max_steer, dt, steer, ramp):
     """Step 3-4's steering: the command clipped to ``max_steer`` [rad] and the first-order
     hold's rate [rad/s] (from the last two commands, its end clipped too; zero without a
@@ -565,7 +546,6 @@ def steer_hold_into(command, previous, has_previous, max_steer, dt, steer, ramp)
             ramp[j] = (end - steer[j]) / dt
 
 
-@njit(cache=True)
 def poses(state, to_front):
     """:func:`poses_into` a new array (3, n)."""
     out = np.empty((3, state.shape[0]))
@@ -573,7 +553,6 @@ def poses(state, to_front):
     return out
 
 
-@njit(cache=True)
 def poses_into(state, to_front, out):
     """Rows ``(x, y, SUMO angle [deg])`` of the front bumpers ``to_front`` [m] ahead of the
     C.G.s (:func:`latcosim.vehicle.front_bumper`, :func:`latcosim.vehicle.sumo_angle`),
@@ -585,7 +564,6 @@ def poses_into(state, to_front, out):
         out[2, j] = _mod(90.0 - psi * (180.0 / math.pi), 360.0)
 
 
-@njit(cache=True)
 def divergence(state, e_heading, vx, ramp, half_pi, lateral_limit, rate_limit):
     """The checks of :meth:`latcosim.group.Group._check` in one pass: ``(sound, fast)``,
     ``sound`` false when a state is not finite, ``|e_heading| > half_pi`` or
@@ -605,7 +583,6 @@ def divergence(state, e_heading, vx, ramp, half_pi, lateral_limit, rate_limit):
     return sound and math.isfinite(total), fast
 
 
-@njit(cache=True)
 def substeps_for(vx, dt, vehicle, v_min):
     """:func:`latcosim.vehicle.substeps` (RK4 sub-steps keeping ``|lambda| dt`` of the tyre
     dynamics below 0.5) and the slowest speed [m/s] (``v_min`` without vehicles)."""
@@ -618,7 +595,6 @@ def substeps_for(vx, dt, vehicle, v_min):
     return max(1, math.ceil(rate * dt / 0.5)), slowest
 
 
-@njit(cache=True)
 def advance(state, obs, wanted, previous, has_previous, vx, dt, vehicle, limits, off_road,
             new, out, wide):
     """Steps 3-4 of the loop for the paper's model in one call: the steering hold
@@ -647,7 +623,6 @@ def advance(state, obs, wanted, previous, has_previous, vx, dt, vehicle, limits,
     return sound, fast, slowest
 
 
-@njit(cache=True)
 def route_match(l, to_front, step, closed, junctions, wide, out):
     """:meth:`latcosim.group.Group.on_route`: into ``out``, whether each vehicle's front
     bumper (``to_front`` [m] ahead of its C.G. at arc length ``l`` [m]) is in the junction
@@ -661,6 +636,39 @@ def route_match(l, to_front, step, closed, junctions, wide, out):
         else:
             k = min(max(k, 0), n - 1)
         out[j] = junctions[k] or (wide.size > 0 and wide[j])
+
+
+KERNELS = (
+    "_interpolate_one", "interpolate_path", "_project_one", "project_path", "error_rates",
+    "track", "feedforward_gains", "append_rows", "receive_messages", "lfp_steer",
+    "send_messages", "record_poses", "project_recorded", "ff_steer", "bicycle_step",
+    "bicycle_step_into", "steer_hold", "steer_hold_into", "poses", "poses_into", "divergence",
+    "substeps_for", "advance", "route_match",
+)
+"""The functions compiled with ``njit(cache=True)``; a new kernel must be named here (a unit
+test fails on a function of this module that is neither compiled nor Python-only)."""
+
+INLINED = ("_mod", "wrap", "_floor_div", "_rates", "_feedback", "_k_ff", "_clip_sample",
+           "_segment_d2")
+"""Scalar helpers compiled with ``njit(cache=True, inline="always")`` (inlined into the
+kernels that call them)."""
+
+PYTHON_ONLY = ("compile_seconds", "warm_up")
+"""The functions of this module that stay Python."""
+
+for _name in KERNELS + INLINED:
+    _kernel = globals()[_name]
+    if not numba.config.DISABLE_JIT:
+        # A wrapper cannot be compiled: mutmut's copy of this module wraps each function in
+        # a trampoline (functools.wraps), whose mutants only run without the JIT anyway.
+        _kernel = inspect.unwrap(_kernel)
+    globals()[_name] = njit(cache=True, **({"inline": "always"} if _name in INLINED else {}))(
+        _kernel)
+del _name, _kernel
+
+
+# pragma: no mutate start
+# (warm-up and timing for latcosim bench, not the per-step arithmetic)
 
 
 def compile_seconds() -> dict:
@@ -717,3 +725,4 @@ def warm_up() -> None:
     for wide in (np.zeros(0, np.bool_), np.zeros(3, np.bool_)):
         route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, np.empty(3, np.bool_))
     feedforward_gains(np.ones(6), l, 0.5, math.nan)
+# pragma: no mutate end
