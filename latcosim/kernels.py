@@ -258,7 +258,10 @@ def receive_messages(values, count, pointer, l, width):
             else:
                 break
         below = at - 1
-        i0 = min(max(below, 0), width - 2)
+        # The pair (i0, i0 + 1) ends at the newest message at the latest: at l equal to the
+        # newest message's l, ``below`` is the newest (or a copy of it, the window clipped past
+        # it), and the pair before it brackets l (l0 <= l <= l1).
+        i0 = max(min(below, width - 2, max(c - 1, 0) - start - 1), 0)
         k0 = _clip_sample(start + i0, c, capacity)
         k1 = _clip_sample(start + i0 + 1, c, capacity)
         s0, s1 = k0 % capacity, k1 % capacity

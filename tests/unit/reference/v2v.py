@@ -114,7 +114,9 @@ class MessageBuffers:
                 f = (l - l0) / (second[:, 0] - l0)
                 return first + f[:, None] * (second - first), np.ones(len(l), bool)
         below = at - 1
-        i0 = np.minimum(np.maximum(below, 0), width - 2)
+        # The pair ends at the newest message at the latest (a query at its l is valid).
+        last = np.maximum(h.count - 1, 0) - (self.pointer - 2) - 1
+        i0 = np.maximum(np.minimum(np.minimum(below, width - 2), last), 0)
         first, second = both[rows, i0], both[rows, i0 + 1]
         l0, l1 = first[:, 0], second[:, 0]
         valid = (below >= 0) & (l0 <= l) & (l <= l1) & (l1 > l0)
