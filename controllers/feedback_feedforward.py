@@ -24,13 +24,13 @@ from latcosim.sensing import RecordedPaths
 from latcosim.vehicle import BicycleParameters, vehicle_row
 
 STRAIGHT_SIDE = 1.0
-"""Largest lateral offset [m] of a follower from the straight behind its predecessor at the
-start for which the platoon counts as starting on a straight (see
+"""The platoon counts as starting on a straight while every follower is less than this
+lateral offset [m] off the straight behind its predecessor (see
 :meth:`FeedbackFeedforward._seed`); a 20 m gap on a curve of R 200 m gives 1 m."""
 
 STRAIGHT_TURN = 0.1
-"""Largest heading difference [rad] of a follower and its predecessor at the start for a
-straight start (20 m on R 200 m)."""
+"""... and turned by less than this heading difference [rad] from its predecessor (20 m on
+R 200 m)."""
 
 
 class FeedbackFeedforward:

@@ -40,7 +40,7 @@ class MessageBuffers:
         self.min_spacing = min_spacing
         self.pointer = np.zeros(followers, dtype=np.int64)
         self._width = WIDTH
-        self._all = np.ones(followers, bool)
+        self._relocate: set[int] = set()
 
     def send(self, l: np.ndarray, values: dict[str, np.ndarray],
              delivered: np.ndarray | None = None) -> None:
@@ -58,9 +58,7 @@ class MessageBuffers:
         """:meth:`send` of packed messages (rows x (l, channels...))."""
         h = self.history
         if delivered is None:
-            delivered = self._all
-            if len(delivered) != h.rows:
-                delivered = self._all = np.ones(h.rows, bool)
+            delivered = np.full(h.rows, True)
         h.counted(*kernels.send_messages(h.values, h.count, h.newest, sample,
                                          self.min_spacing, delivered))
 
@@ -69,7 +67,6 @@ class MessageBuffers:
         search pointer is found again from all its stored messages."""
         self.history.remove_row(remove)
         self.pointer = np.delete(self.pointer, remove)
-        self._relocate = getattr(self, "_relocate", set())
         self._relocate = {r - (r > remove) for r in self._relocate if r != remove}
         if relocate is not None:
             self._relocate.add(relocate)
@@ -77,7 +74,7 @@ class MessageBuffers:
     def _find(self, l: np.ndarray) -> None:
         """Global search of the pointer of rows marked by :meth:`relink`."""
         h = self.history
-        for row in getattr(self, "_relocate", ()):
+        for row in self._relocate:
             samples, stored = h.stored(row)
             self.pointer[row] = samples[max(int(np.searchsorted(stored[:, 0], l[row])) - 1, 0)]
         self._relocate = set()
@@ -89,7 +86,7 @@ class MessageBuffers:
 
     def locate(self, l: np.ndarray) -> None:
         """Find the pointers of rows marked by :meth:`relink` (before a receive)."""
-        if getattr(self, "_relocate", None):
+        if self._relocate:
             self._find(l)
 
     def receive(self, l: np.ndarray):
