@@ -43,7 +43,6 @@ class FeedbackFeedforward:
         information = information or Information()
         self.chain = Chain(leaders)
         self.sensor = Sensor(information.sensing, self.chain.rows, information.seed)
-        self.gains = gains
         self.parameters = parameters
         self.paths = RecordedPaths(self.chain.rows, history_length=4.0 * spacing + 200.0)
         self._seeded = False
@@ -89,9 +88,9 @@ class FeedbackFeedforward:
             x, y, psi = obs.x[p], obs.y[p], obs.psi[p]
             if not self._seeded:
                 self._seed(x, y, psi, obs.x[f], obs.y[f], obs.psi[f])
-            visible = np.ones(chain.rows, bool) if obs.visible is None else obs.visible[f]
+            visible = np.full(chain.rows, True) if obs.visible is None else obs.visible[f]
             self.paths.record(*self.sensor.sense(x, y, psi), visible)
-            sensing = np.ones(n, bool)
+            sensing = np.full(n, True)
             sensing[f] = visible
             columns["sensing_valid"] = sensing
             reference = self.paths.project_rows(obs.x[f], obs.y[f], obs.psi[f])

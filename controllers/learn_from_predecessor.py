@@ -35,7 +35,6 @@ class LearnFromPredecessor:
         rows = self.chain.rows
         self.channel = (None if information.v2v.ideal else
                         Channel(information.v2v, rows, information.seed, information.horizon))
-        self.gains = gains
         self.parameters = parameters
         self.width = len(gains.k_lp)
         names = [f"y{j}" for j in range(self.width)] + [f"dy{j}" for j in range(self.width)]
@@ -64,7 +63,7 @@ class LearnFromPredecessor:
             messages.locate(obs.l[chain.followers])
         h, n = messages.history, len(obs.vx)
         out, valid = np.empty((2, n)), np.empty(n, bool)
-        outgoing = np.empty((chain.rows, 2 * self.width + 2))
+        outgoing = np.empty((chain.rows, len(h.channels)))  # l, y, y', u_l
         kernels.lfp_steer(obs.packed(), chain.followers, chain.predecessors, self._gains,
                           vehicle_row(self.parameters), self._k_ff, self.width, h.values,
                           h.count, messages.pointer, messages.width, out, valid, outgoing)
