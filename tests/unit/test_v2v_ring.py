@@ -52,9 +52,11 @@ def test_a_relocated_row_searches_again_from_the_message_just_below_its_arc_leng
     assert valid.all()
     buffers.relink(2, 1)  # the last receiver leaves; row 1 now serves a follower far back
     offset = 7.0  # row 1's messages start at -7 m
-    values, valid = buffers.receive(np.array([1.3, query - offset]))
-    assert valid.all()
+    l_now = np.array([1.3, query - offset])
+    buffers.locate(l_now)  # what receive does first
     assert buffers.pointer[1] == last_below(l[:, 1], query - offset)
+    values, valid = buffers.receive(l_now)
+    assert valid.all()
     assert values["u"][1] == pytest.approx(query - offset, abs=1e-12)
 
 
