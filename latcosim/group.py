@@ -31,6 +31,9 @@ HALF_PI = 0.5 * np.pi
 NO_WIDE = np.zeros(0, bool)
 """No vehicle is wide (:meth:`Group.on_route` before the first step)."""
 
+NO_SPEED = np.zeros(0)
+"""No speed yet (:meth:`Group.on_route` before the first step)."""
+
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
 
 JUNCTION_STEP = 1.0
@@ -281,21 +284,13 @@ class Group:
             return True
         l = self.platoon.l
         out = np.empty(len(l), bool)
+        wide = self.wide
+        # The pose being written is a step ahead of the arc length read before it.
         kernels.route_match(l, self.config.vehicle.cg_to_front_bumper, JUNCTION_STEP,
                             self.path.closed, junctions,
-                            self.wide if np.ndim(self.wide) else NO_WIDE, out)
-        exits = self.node_exits
-        if len(exits):
-            # The pose being written is a step ahead of the arc length read before it.
-            front = l + self.config.vehicle.cg_to_front_bumper
-            if self.vx is not None:
-                front = front + self.vx * self.config.simulation.step
-            length = self.path.length
-            if self.path.closed:
-                front = np.mod(front, length)
-            beyond = exits[0] + length if self.path.closed else np.inf
-            ahead = np.append(exits, beyond)[np.searchsorted(exits, front, side="right")]
-            out |= ahead - front <= NODE_APPROACH         # the next exit ahead, its window
+                            wide if isinstance(wide, np.ndarray) and wide.ndim else NO_WIDE,
+                            self.node_exits, NO_SPEED if self.vx is None else self.vx,
+                            self.config.simulation.step, self.path.length, NODE_APPROACH, out)
         return out
 
     @property

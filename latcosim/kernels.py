@@ -626,12 +626,17 @@ def advance(state, obs, wanted, previous, has_previous, vx, dt, vehicle, limits,
     return sound, fast, slowest
 
 
-def route_match(l, to_front, step, closed, junctions, wide, out):
+def route_match(l, to_front, step, closed, junctions, wide, exits, vx, sumo_step, length,
+                approach, out):
     """:meth:`latcosim.group.Group.on_route`: into ``out``, whether each vehicle's front
     bumper (``to_front`` [m] ahead of its C.G. at arc length ``l`` [m]) is in the junction
-    map (samples ``step`` [m] apart, wrapping on a circuit, clipped on an open path) or the
-    vehicle is ``wide`` (an empty ``wide``: none is)."""
+    map (samples ``step`` [m] apart, wrapping on a circuit, clipped on an open path), the
+    vehicle is ``wide`` (an empty ``wide``: none is), or the front bumper of the pose being
+    written (``vx`` [m/s] times ``sumo_step`` [s] further on; an empty ``vx``: not) lies
+    within ``approach`` [m] before the next of the node ``exits`` [m] (sorted; on a circuit
+    of ``length`` [m] the first exit of the next lap follows the last)."""
     n = junctions.size
+    m = exits.size
     for j in range(l.size):
         k = math.floor((l[j] + to_front) / step)
         if closed:
@@ -639,6 +644,18 @@ def route_match(l, to_front, step, closed, junctions, wide, out):
         else:
             k = min(max(k, 0), n - 1)
         out[j] = junctions[k] or (wide.size > 0 and wide[j])
+        if m:
+            front = l[j] + to_front
+            if vx.size:
+                front = front + vx[j] * sumo_step
+            if closed:
+                front = _mod(front, length)
+            i = 0                       # np.searchsorted(exits, front, side="right")
+            while i < m and exits[i] <= front:
+                i += 1
+            ahead = exits[i] if i < m else (exits[0] + length if closed else math.inf)
+            if ahead - front <= approach:
+                out[j] = True
 
 
 KERNELS = (
@@ -726,6 +743,9 @@ def warm_up() -> None:
             l = rows[OBS_L]
     error_rates(l, l, l, l, l, l)
     for wide in (np.zeros(0, np.bool_), np.zeros(3, np.bool_)):
-        route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, np.empty(3, np.bool_))
+        for exits in (np.zeros(0), np.array([1.0])):
+            for speeds in (np.zeros(0), l):
+                route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, exits, speeds,
+                            0.01, 4.0, 6.0, np.empty(3, np.bool_))
     feedforward_gains(np.ones(6), l, 0.5, math.nan)
 # pragma: no mutate end
