@@ -52,11 +52,14 @@ class Observation:
     @classmethod
     def of_rows(cls, rows: np.ndarray, t: float, visible: np.ndarray | None = None):
         """The observation whose fields are the rows of the packed array ``rows`` (from
-        :func:`latcosim.kernels.track`)."""
-        return cls(t, rows[k.OBS_X], rows[k.OBS_Y], rows[k.OBS_PSI], rows[k.OBS_VX],
-                   rows[k.OBS_VY], rows[k.OBS_R], rows[k.OBS_L], rows[k.OBS_E_LAT],
-                   rows[k.OBS_E_HEADING], rows[k.OBS_E_LAT_RATE], rows[k.OBS_E_HEADING_RATE],
-                   rows[k.OBS_L_RATE], rows[k.OBS_CURVATURE], visible, rows)
+        :func:`latcosim.kernels.track`). Built without the dataclass's ``__init__`` (a
+        frozen one sets its 16 fields one ``object.__setattr__`` at a time, a cost of every
+        control step): the same fields, the rows taken in their packed order."""
+        obs = object.__new__(cls)
+        fields = obs.__dict__
+        fields.update(zip(_ROW_FIELDS, rows))
+        fields["t"], fields["visible"], fields["rows"] = t, visible, rows
+        return obs
 
     def packed(self) -> np.ndarray:
         """The values as the kernels' packed rows (built if the observation has none)."""
@@ -72,6 +75,12 @@ class Observation:
                              (k.OBS_L_RATE, self.l_rate), (k.OBS_CURVATURE, self.curvature)):
             rows[index] = value
         return rows
+
+
+_ROW_FIELDS = ("x", "y", "psi", "vx", "vy", "r", "l", "e_lat", "e_heading", "e_lat_rate",
+               "e_heading_rate", "l_rate", "curvature")
+"""The fields of :class:`Observation` that are rows of the packed observation, in the
+order of its rows (``latcosim.kernels.OBS_X`` = 0 ... ``OBS_CURVATURE`` = 12)."""
 
 
 @dataclass(frozen=True)

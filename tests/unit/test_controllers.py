@@ -21,7 +21,7 @@ from controllers.feedback_feedforward import FeedbackFeedforward
 from controllers.gains import ControllerGains, feedforward_gain
 from controllers.learn_from_predecessor import LearnFromPredecessor
 from controllers.registry import STRATEGIES, make_controller
-from latcosim import vehicle
+from latcosim import kernels, vehicle
 from latcosim.path import DesiredPath, wrap_angle
 from latcosim.vehicle import PSI, VY, BicycleParameters, X, Y
 
@@ -393,3 +393,20 @@ def test_lfp_vector_output_uses_the_heading_component():
             cmd = controller.steer(obs)
         results.append(cmd.columns["u_l"][1])
     assert results[1] - results[0] == pytest.approx(-0.5 * 0.03, rel=1e-10)
+
+
+def test_an_observation_of_packed_rows_has_each_row_in_its_field():
+    """``Observation.of_rows`` fills the fields from the rows in their packed order: each
+    field is the row its ``OBS_*`` index names, and the observation equals the one built
+    field by field."""
+    rows = np.arange(kernels.OBS_ROWS * 3, dtype=float).reshape(kernels.OBS_ROWS, 3)
+    visible = np.array([True, False, True])
+    obs = Observation.of_rows(rows, 2.5, visible)
+    names = [f for f in Observation.__dataclass_fields__ if f not in ("t", "visible", "rows")]
+    for name in names:
+        np.testing.assert_array_equal(getattr(obs, name),
+                                      rows[getattr(kernels, f"OBS_{name.upper()}")])
+    assert obs.t == 2.5 and obs.visible is visible and obs.packed() is rows
+    plain = Observation(2.5, *(rows[getattr(kernels, f"OBS_{n.upper()}")] for n in names),
+                        visible, rows)
+    assert repr(plain) == repr(obs)
