@@ -658,12 +658,38 @@ def route_match(l, to_front, step, closed, junctions, wide, exits, vx, sumo_step
                 out[j] = True
 
 
+def speed_cap(l, length, profile_l, profile_cap, base, sent, change, cap, changed):
+    """:meth:`latcosim.speed_cap.SpeedCap.apply` without SUMO: into ``cap`` the cap [m/s]
+    at arc lengths ``l`` [m] (the ``profile_l, profile_cap`` interpolated as ``np.interp``
+    does, ``l`` wrapped on a circuit of ``length`` [m], 0 for an open path), limited to each
+    vehicle's own maximum ``base`` [m/s]; into ``changed`` whether it moved more than
+    ``change`` [m/s] from ``sent`` (what SUMO was last told) or reached ``base`` again;
+    ``sent`` takes the changed caps. Returns the number changed."""
+    wrapped = np.empty(l.size)
+    for j in range(l.size):
+        wrapped[j] = _mod(l[j], length) if length else l[j]
+    at = np.interp(wrapped, profile_l, profile_cap)
+    count = 0
+    for j in range(l.size):
+        a, b = at[j], base[j]
+        c = min(b, a)                       # np.minimum: NaN if either is NaN
+        if math.isnan(a) or math.isnan(b):
+            c = math.nan
+        cap[j] = c
+        moved = abs(c - sent[j]) > change or (c == b and sent[j] != b)
+        changed[j] = moved
+        if moved:
+            sent[j] = c
+            count += 1
+    return count
+
+
 KERNELS = (
     "_interpolate_one", "interpolate_path", "_project_one", "project_path", "error_rates",
     "track", "feedforward_gains", "append_rows", "receive_messages", "lfp_steer",
     "send_messages", "record_poses", "project_recorded", "ff_steer", "bicycle_step",
     "bicycle_step_into", "steer_hold", "steer_hold_into", "poses", "poses_into", "divergence",
-    "substeps_for", "advance", "route_match",
+    "substeps_for", "advance", "route_match", "speed_cap",
 )
 """The functions compiled with ``njit(cache=True)``; a new kernel must be named here (a unit
 test fails on a function of this module that is neither compiled nor Python-only)."""
@@ -748,4 +774,7 @@ def warm_up() -> None:
                 route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, exits, speeds,
                             0.01, 4.0, 6.0, np.empty(3, np.bool_))
     feedforward_gains(np.ones(6), l, 0.5, math.nan)
+    for length in (0.0, 100.0):
+        speed_cap(l, length, np.arange(3.0), np.ones(3), np.ones(3), np.ones(3), 0.05,
+                  np.empty(3), np.empty(3, np.bool_))
 # pragma: no mutate end

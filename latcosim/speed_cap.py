@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from latcosim import kernels
+
 CHANGE = 0.05
 """A cap that moved less than this [m/s] since it was last sent to SUMO is not sent again."""
 
@@ -86,14 +88,12 @@ class SpeedCap:
         if self.base is None or len(self.base) != len(ids):
             self.base = sim.max_speeds(ids)
             self.sent = self.base.copy()
-        cap = np.minimum(self.at(l), self.base)
-        changed = np.abs(cap - self.sent) > CHANGE
-        # Back to the vehicle's own maximum as soon as the cap reaches it.
-        changed |= (cap == self.base) & (self.sent != self.base)
-        if changed.any():
+        cap, changed = np.empty(len(ids)), np.empty(len(ids), bool)
+        # One kernel call (numpy's interpolation and comparisons, in the same arithmetic).
+        if kernels.speed_cap(np.ascontiguousarray(l, dtype=float), float(self.length), self.l,
+                             self.cap, self.base, self.sent, CHANGE, cap, changed):
             k = np.flatnonzero(changed)
             sim.set_max_speeds([ids[i] for i in k], cap[k])
-            self.sent[k] = cap[k]
         return cap
 
     def remove(self, k: int) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from latcosim import kernels
 from latcosim.speed_cap import CHANGE, SpeedCap, cap_profile
 
 A_LAT, DECEL, H = 2.5, 2.0, 0.2
@@ -77,3 +78,27 @@ def test_apply_sends_only_material_changes_and_restores_the_own_maximum():
     # After the curve v1 gets its own 12 m/s back exactly.
     cap.apply(sim, ["v1", "v2"], np.array([260.0, 240.0]))
     assert sim.calls[-1]["v1"] == 12.0
+
+
+@pytest.mark.parametrize("length", [0.0, 260.0])
+def test_the_kernel_gives_numpys_caps_and_changes_exactly(length):
+    """``kernels.speed_cap`` (what :meth:`SpeedCap.apply` calls) against the numpy
+    expressions it replaced: interpolation (at samples, between them, beyond the ends, on
+    a wrapped circuit), the own maximum, and which caps changed, bit for bit."""
+    rng = np.random.default_rng(3)
+    profile_l = np.append(np.arange(0.0, 260.0, 0.5), 260.0)
+    profile_cap = rng.uniform(3.0, 30.0, len(profile_l))
+    for _ in range(50):
+        l = np.concatenate((rng.uniform(-20.0, 600.0, 20), profile_l[rng.integers(0, 520, 4)]))
+        base = rng.choice([12.0, 20.0, 35.0], len(l))
+        sent = np.where(rng.random(len(l)) < 0.3, base, rng.uniform(3.0, 35.0, len(l)))
+        at = np.interp(np.mod(l, length) if length else l, profile_l, profile_cap)
+        expected = np.minimum(at, base)
+        moved = (np.abs(expected - sent) > CHANGE) | ((expected == base) & (sent != base))
+        cap, changed, told = np.empty(len(l)), np.empty(len(l), bool), sent.copy()
+        count = kernels.speed_cap(l, length, profile_l, profile_cap, base, told, CHANGE, cap,
+                                  changed)
+        np.testing.assert_array_equal(cap, expected)
+        np.testing.assert_array_equal(changed, moved)
+        assert count == moved.sum()
+        np.testing.assert_array_equal(told, np.where(moved, expected, sent))
