@@ -684,12 +684,52 @@ def speed_cap(l, length, profile_l, profile_cap, base, sent, change, cap, change
     return count
 
 
+def pair_contacts(cx, cy, c, s, length, width, limit, depth):
+    """The overlaps of one group's bodies with each other (centres ``cx, cy`` [m], headings
+    as ``c, s`` = cos, sin, one ``length`` and ``width`` [m]): for each pair ``(i, j)``,
+    ``i < j``, in the order of ``np.triu_indices``, into ``depth`` the penetration depth
+    [m] of :func:`latcosim.rectangles.overlap_depth` (the same arithmetic) if the centres
+    are nearer than ``limit`` [m], else -inf. Returns the number of pairs that overlap."""
+    hl, hw = 0.5 * length, 0.5 * width
+    n, p, count = cx.size, 0, 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            dx, dy = cx[j] - cx[i], cy[j] - cy[i]
+            if not math.hypot(dx, dy) < limit:
+                depth[p] = -math.inf
+                p += 1
+                continue
+            ca, sa, cb, sb = c[i], s[i], c[j], s[j]
+            best = math.inf
+            for axis in range(4):
+                if axis == 0:
+                    ux, uy = ca, sa
+                elif axis == 1:
+                    ux, uy = -sa, ca
+                elif axis == 2:
+                    ux, uy = cb, sb
+                else:
+                    ux, uy = -sb, cb
+                ra = hl * abs(ux * ca + uy * sa) + hw * abs(-ux * sa + uy * ca)
+                rb = hl * abs(ux * cb + uy * sb) + hw * abs(-ux * sb + uy * cb)
+                gap = ra + rb - abs(ux * dx + uy * dy)
+                if axis == 0 or math.isnan(gap) or gap < best:     # np.minimum
+                    best = gap
+                if math.isnan(best):
+                    break
+            depth[p] = best
+            if best > 0.0:
+                count += 1
+            p += 1
+    return count
+
+
 KERNELS = (
     "_interpolate_one", "interpolate_path", "_project_one", "project_path", "error_rates",
     "track", "feedforward_gains", "append_rows", "receive_messages", "lfp_steer",
     "send_messages", "record_poses", "project_recorded", "ff_steer", "bicycle_step",
     "bicycle_step_into", "steer_hold", "steer_hold_into", "poses", "poses_into", "divergence",
-    "substeps_for", "advance", "route_match", "speed_cap",
+    "substeps_for", "advance", "route_match", "pair_contacts", "speed_cap",
 )
 """The functions compiled with ``njit(cache=True)``; a new kernel must be named here (a unit
 test fails on a function of this module that is neither compiled nor Python-only)."""
@@ -774,6 +814,7 @@ def warm_up() -> None:
                 route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, exits, speeds,
                             0.01, 4.0, 6.0, np.empty(3, np.bool_))
     feedforward_gains(np.ones(6), l, 0.5, math.nan)
+    pair_contacts(l, l, l, l, 4.5, 1.8, 10.0, np.empty(3))
     for length in (0.0, 100.0):
         speed_cap(l, length, np.arange(3.0), np.ones(3), np.ones(3), np.ones(3), 0.05,
                   np.empty(3), np.empty(3, np.bool_))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from latcosim import kernels
 from latcosim.config import Config
 from latcosim.events import ContactIntervals
 from latcosim.exceptions import LatcosimError
@@ -88,7 +89,7 @@ class Surroundings:
         can hide a predecessor and :meth:`visible` asks SUMO nothing."""
         self.contact_steps = steps_every(CONTACT_INTERVAL, config.simulation.step)
         self.contacts = ContactIntervals(gap=1.5 * self.contact_steps * config.simulation.step)
-        self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._pairs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._leaders: tuple[float, list[tuple[str, float]]] | None = None
 
     def check_contacts(self, sim: Simulation, t: float, l: np.ndarray, x_front: np.ndarray,
@@ -106,16 +107,17 @@ class Surroundings:
         n = len(ids)
         if n > 1:
             if n not in self._pairs:
-                self._pairs[n] = np.triu_indices(n, 1)
-            a, b = self._pairs[n]
-            close = np.hypot(cx[b] - cx[a], cy[b] - cy[a]) < 2.0 * reach(length, width)
-            if close.any():
-                a, b = a[close], b[close]
-                depth = overlap_depth(cx[a], cy[a], psi[a], length, width,
-                                      cx[b], cy[b], psi[b], length, width)
-                for i, j, d in zip(a[depth > 0.0], b[depth > 0.0], depth[depth > 0.0]):
+                a, b = np.triu_indices(n, 1)
+                self._pairs[n] = a, b, np.empty(len(a))
+            a, b, depth = self._pairs[n]
+            # The pairs' overlaps in one kernel call (rectangles.overlap_depth's arithmetic
+            # for the pairs whose centres are within two reaches).
+            if kernels.pair_contacts(cx, cy, np.cos(psi), np.sin(psi), length, width,
+                                     2.0 * reach(length, width), depth):
+                for k in np.flatnonzero(depth > 0.0):
                     # One contact per pair, under the member further back.
-                    self.contacts.seen(t, float(l[j]), ids[j], ids[i], float(d))
+                    i, j = a[k], b[k]
+                    self.contacts.seen(t, float(l[j]), ids[j], ids[i], float(depth[k]))
         if peers is not None:
             self._peer_contacts(t, l, x_front, y_front, cx, cy, psi, peers)
         if others:

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from latcosim import kernels
 from latcosim.rectangles import body_centre, overlap_depth, reach
 
 
@@ -62,3 +63,32 @@ def test_broadcasts_over_many_pairs_and_reach_bounds_contact():
 def test_body_centre_is_half_a_length_behind_the_front():
     x, y = body_centre(10.0, 5.0, math.pi / 2, 4.0)
     assert (x, y) == pytest.approx((10.0, 3.0))
+
+
+def test_the_pair_kernel_gives_overlap_depth_exactly():
+    """``kernels.pair_contacts`` (a group's contacts with each other, what
+    ``Surroundings.check_contacts`` calls) against the numpy ``overlap_depth`` on the
+    pairs whose centres are within two reaches, bit for bit: a platoon packed so tightly
+    that neighbours overlap, in every heading."""
+    rng = np.random.default_rng(11)
+    length, width, overlaps = 4.5, 1.8, 0
+    for n in (2, 5, 12):
+        for _ in range(40):
+            x = np.cumsum(rng.uniform(2.0, 9.0, n))
+            y = rng.normal(0.0, 1.0, n)
+            psi = rng.uniform(-np.pi, np.pi, n)
+            cx, cy = body_centre(x, y, psi, length)
+            limit = 2.0 * reach(length, width)
+            a, b = np.triu_indices(n, 1)
+            close = np.hypot(cx[b] - cx[a], cy[b] - cy[a]) < limit
+            expected = np.full(len(a), -np.inf)
+            expected[close] = overlap_depth(cx[a[close]], cy[a[close]], psi[a[close]], length,
+                                            width, cx[b[close]], cy[b[close]], psi[b[close]],
+                                            length, width)
+            depth = np.empty(len(a))
+            count = kernels.pair_contacts(cx, cy, np.cos(psi), np.sin(psi), length, width,
+                                          limit, depth)
+            np.testing.assert_array_equal(depth, expected)
+            assert count == (expected > 0.0).sum()
+            overlaps += count
+    assert overlaps > 100
