@@ -36,6 +36,10 @@ NO_SPEED = np.zeros(0)
 
 TRAJECTORY_COLUMNS = ["x", "y", "heading", "speed", "steer", "l", "e_lat", "e_heading"]
 
+RECORDED_ROWS = ("x", "y", "heading", "speed", "vy", "r", "l", "e_lat", "e_heading")
+"""The recorded columns that are the packed observation's rows ``OBS_X`` ... ``OBS_E_HEADING``
+(0-8) of :func:`latcosim.kernels.track`, in their order (``speed``: SUMO's speed vx)."""
+
 JUNCTION_STEP = 1.0
 """Arc-length step [m] of the junction map of a desired path."""
 
@@ -309,7 +313,7 @@ class Group:
         self.vx = vx
         state = platoon.state
         rows = self.path.track(state, vx, platoon.l)
-        x, y, psi = rows[kernels.OBS_X], rows[kernels.OBS_Y], rows[kernels.OBS_PSI]
+        x, y = rows[kernels.OBS_X], rows[kernels.OBS_Y]
         l, e_lat = rows[kernels.OBS_L], rows[kernels.OBS_E_LAT]
         e_heading = rows[kernels.OBS_E_HEADING]
         visible = self.surroundings.visible(sim, x, y)
@@ -334,16 +338,15 @@ class Group:
             platoon.off_road |= distance > self.config.simulation.off_road_distance
             self.wide = distance > WIDE_FRACTION * self.path.lane_width
             new, poses = vehicle.step(state, steer, vx, dt, p, ramp), None
-        columns = command.columns
+        columns = {"steer": steer, "off_road": platoon.off_road, **command.columns}
         if p.friction is not None:
-            columns = {**columns, "tyre_usage": vehicle.tyre_usage(state, steer, vx, p)}
+            columns["tyre_usage"] = vehicle.tyre_usage(state, steer, vx, p)
         if self.speed_cap is not None:
             # Takes effect in SUMO's next longitudinal move.
-            columns = {**columns, "speed_cap": self.speed_cap.apply(sim, platoon.ids, l)}
-        self.recorder.record(t, {
-            "x": x, "y": y, "heading": psi, "speed": vx, "steer": steer, "l": l,
-            "e_lat": e_lat, "e_heading": e_heading, "vy": rows[kernels.OBS_VY],
-            "r": rows[kernels.OBS_R], "off_road": platoon.off_road, **columns}, platoon.rows)
+            columns["speed_cap"] = self.speed_cap.apply(sim, platoon.ids, l)
+        # x, y, heading, speed, vy, r, l, e_lat, e_heading: the observation's first rows.
+        self.recorder.record(t, columns, platoon.rows,
+                             (RECORDED_ROWS, rows[:len(RECORDED_ROWS)]))
         platoon.l = l
         # First-order hold: the steering ramps over the step with the slope of the last two
         # commands (clipped at the end of the step to the steering limit).

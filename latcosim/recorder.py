@@ -43,17 +43,36 @@ class Recorder:
         self._filled = 0
         self._t = np.empty(self.chunk)
         self._columns: dict[str, np.ndarray] = {}
+        self._packed: dict[tuple[str, ...], np.ndarray] = {}
+        """Blocks of packed columns (:meth:`record`): each column is a view of one."""
 
     def record(self, t: float, values: dict[str, np.ndarray],
-               rows: list[int] | None = None) -> None:
+               rows: list[int] | None = None,
+               packed: tuple[tuple[str, ...], np.ndarray] | None = None) -> None:
         """Store one step: time ``t`` [s] and arrays over vehicles (over the vehicles
-        ``rows`` only, if given: the others, which left the platoon, stay NaN)."""
+        ``rows`` only, if given: the others, which left the platoon, stay NaN).
+
+        ``packed``: ``(names, array)``, further float columns as the rows of one 2-D array
+        (row ``i``: column ``names[i]``), stored in one block and written in one assignment
+        a step (the columns come before those of ``values``)."""
         k = self._filled
         if k == self.chunk:
             self.flush()
             k = 0
         self._t[k] = t
         every = rows is None or len(rows) == len(self.ids)
+        if packed is not None:
+            names, array = packed
+            block = self._packed.get(names)
+            if block is None:
+                block = self._packed[names] = np.full((len(names), self.chunk, len(self.ids)),
+                                                      np.nan)
+                for i, name in enumerate(names):
+                    self._columns[name] = block[i]
+            if every:
+                block[:, k] = array
+            else:
+                block[:, k, rows] = array
         for name, value in values.items():
             array = self._columns.get(name)
             if array is None:

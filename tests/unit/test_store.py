@@ -80,3 +80,32 @@ def test_csv_export_in_parts_equals_pandas(tmp_path):
     expected = recorder.to_frame(["x"])
     assert rows == len(expected) == 400
     pd.testing.assert_frame_equal(back, expected, check_dtype=False)
+
+
+def test_packed_columns_record_what_the_same_columns_recorded_one_by_one():
+    """``Recorder.record(..., packed=(names, rows))`` (the lateral step records the
+    observation's first rows so) gives the tables of the same columns passed one by one:
+    values, column order, blocks handed to the store and a vehicle leaving half-way."""
+    rng = np.random.default_rng(5)
+    ids, steps, names = ["a", "b", "c"], 700, ("x", "y", "heading")
+    plain, packed = (Recorder(ids, chunk=256) for _ in range(2))
+    for k in range(steps):
+        rows = [0, 1, 2] if k < steps // 2 else [0, 2]
+        obs = rng.standard_normal((4, len(rows)))
+        extra = {"steer": obs[3], "off_road": obs[3] > 0.0}
+        plain.record(0.01 * k, {**dict(zip(names, obs)), **extra}, rows)
+        packed.record(0.01 * k, extra, rows, (names, obs[:3]))
+    assert packed.names == [*names, "steer", "off_road"]
+    order = ["x", "y", "heading", "steer"]
+    pd.testing.assert_frame_equal(packed.to_frame(order), plain.to_frame(order))
+    assert packed.column("off_road").dtype == bool
+
+
+def test_the_recorded_rows_are_the_observations_first_rows_in_order():
+    """``group.RECORDED_ROWS`` names rows 0-8 of the packed observation (``heading`` is
+    ``OBS_PSI``, ``speed`` is ``OBS_VX``): the lateral step records ``rows[:9]`` so."""
+    from latcosim import group, kernels
+
+    named = {"heading": "PSI", "speed": "VX"}
+    assert [getattr(kernels, f"OBS_{named.get(n, n.upper())}")
+            for n in group.RECORDED_ROWS] == list(range(len(group.RECORDED_ROWS)))
