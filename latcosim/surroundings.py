@@ -207,14 +207,25 @@ class Surroundings:
 
     def step(self, sim: Simulation, t: float, l: np.ndarray) -> None:
         """Collisions of platoon members in the last step, and cut-ins that are due."""
+        teleports, collisions = sim.teleports(), sim.collisions()
+        if self.collided:
+            self.collided = set()
+        if teleports or collisions:
+            self._reported(t, l, teleports, collisions)
+        if self.pending:
+            self._due_cut_ins(sim, t, l)
+        if self.removals:
+            self._due_removals(sim, t)
+
+    def _reported(self, t: float, l: np.ndarray, teleports, collisions) -> None:
+        """:meth:`step` for the teleports and collisions SUMO reported in the last step."""
         members = set(self.ids)
-        self.collided = set()
-        for vid in sim.teleports():
+        for vid in teleports:
             if vid in members:
                 self.teleported.add(vid)
                 self.log(t, float(l[self.ids.index(vid)]), vid, "teleport",
                          "SUMO teleported it (a jam or a lane end with teleporting on)")
-        for collider, victim in sim.collisions():
+        for collider, victim in collisions:
             self.collided.update((collider, victim))
             pair = [v for v in (collider, victim) if v in members]
             if not pair:
@@ -224,12 +235,18 @@ class Surroundings:
             other = victim if vid == collider else collider
             self.contacts.seen(t, float(l[self.ids.index(vid)]), vid, other,
                                sumo=f"{collider} hit {victim}")
+
+    def _due_cut_ins(self, sim: Simulation, t: float, l: np.ndarray) -> None:
+        """:meth:`step` for the cut-ins still to come."""
         for cut in list(self.pending):
             due = (t >= cut.time - 1e-9 if cut.at is None else
                    cut.behind < len(self.ids) and l[cut.behind] >= cut.at)
             if due:
                 self.pending.remove(cut)
                 self._cut_in(sim, t, l, cut)
+
+    def _due_removals(self, sim: Simulation, t: float) -> None:
+        """:meth:`step` for the removals still to come."""
         while self.removals and t >= self.removals[0].time - 1e-9:
             removal = self.removals.pop(0)
             if removal.member > len(self.original):
