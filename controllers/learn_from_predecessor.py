@@ -60,7 +60,8 @@ class LearnFromPredecessor:
         if chain.rows:
             if self.channel is not None:
                 self.channel.deliver(obs.t, messages)
-            messages.locate(obs.l[chain.followers])
+            if messages.relocating:
+                messages.locate(obs.l[chain.followers])
         h, n = messages.history, len(obs.vx)
         out, valid = np.empty((2, n)), np.empty(n, bool)
         outgoing = np.empty((chain.rows, len(h.channels)))  # l, y, y', u_l

@@ -550,7 +550,8 @@ class Group:
         l = self.platoon.l
         if not len(l):
             return True
-        return bool(l.min() >= self.plan.finish) if self.plan.closed else \
+        # np.minimum.reduce is l.min() without its Python layer (numpy's _methods._amin).
+        return bool(np.minimum.reduce(l) >= self.plan.finish) if self.plan.closed else \
             bool(l[0] >= self.plan.finish)
 
     def progress(self) -> float:

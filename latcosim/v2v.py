@@ -84,6 +84,11 @@ class MessageBuffers:
         """Messages searched from two before each pointer."""
         return self._width
 
+    @property
+    def relocating(self) -> bool:
+        """Some row's pointer is to be found again (:meth:`relink`) before a receive."""
+        return bool(getattr(self, "_relocate", None))
+
     def locate(self, l: np.ndarray) -> None:
         """Find the pointers of rows marked by :meth:`relink` (before a receive)."""
         if self._relocate:
