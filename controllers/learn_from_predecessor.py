@@ -65,15 +65,20 @@ class LearnFromPredecessor:
         h, n = messages.history, len(obs.vx)
         out, valid = np.empty((2, n)), np.empty(n, bool)
         outgoing = np.empty((chain.rows, len(h.channels)))  # l, y, y', u_l
-        kernels.lfp_steer(obs.packed(), chain.followers, chain.predecessors, self._gains,
-                          vehicle_row(self.parameters), self._k_ff, self.width, h.values,
-                          h.count, messages.pointer, messages.width, out, valid, outgoing)
-        steer, u_l = out
-        if chain.rows:
-            if self.channel is None:
-                messages.send_rows(outgoing)
-            else:
+        if chain.rows and self.channel is None:
+            # The ideal channel: the law and the V2V append in one kernel call.
+            h.counted(*kernels.lfp_steer_send(
+                obs.packed(), chain.followers, chain.predecessors, self._gains,
+                vehicle_row(self.parameters), self._k_ff, self.width, h.values, h.count,
+                messages.pointer, messages.width, out, valid, outgoing, h.newest,
+                messages.min_spacing, messages.everyone()))
+        else:
+            kernels.lfp_steer(obs.packed(), chain.followers, chain.predecessors, self._gains,
+                              vehicle_row(self.parameters), self._k_ff, self.width, h.values,
+                              h.count, messages.pointer, messages.width, out, valid, outgoing)
+            if chain.rows:
                 names = messages.channels
                 self.channel.transmit(obs.t, outgoing[:, 0],
                                       {name: outgoing[:, k] for k, name in enumerate(names, 1)})
+        steer, u_l = out
         return Command(steer=steer, columns={"u_l": u_l, "v2v_valid": valid})

@@ -337,6 +337,16 @@ def send_messages(values, count, newest, sample, min_spacing, delivered):
     return append_rows(values, count, newest, mask, sample)
 
 
+def lfp_steer_send(obs, followers, senders, gains, vehicle, k_ff, width, values, count,
+                   pointer, buffer_width, out, valid, outgoing, newest, min_spacing, delivered):
+    """:func:`lfp_steer`, then :func:`send_messages` of its outgoing messages (the ideal
+    channel: every message delivered at once) in one call. Returns the fewest and most
+    samples of any row."""
+    lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, count, pointer,
+              buffer_width, out, valid, outgoing)
+    return send_messages(values, count, newest, outgoing, min_spacing, delivered)
+
+
 def record_poses(values, count, newest, x, y, psi, visible, min_spacing):
     """:meth:`latcosim.sensing.RecordedPaths.record`: append the sensed poses where the
     predecessor moved ``min_spacing`` [m] since the last recorded one (or the row is empty)
@@ -727,6 +737,7 @@ def pair_contacts(cx, cy, c, s, length, width, limit, depth):
 KERNELS = (
     "_interpolate_one", "interpolate_path", "_project_one", "project_path", "error_rates",
     "track", "feedforward_gains", "append_rows", "receive_messages", "lfp_steer",
+    "lfp_steer_send",
     "send_messages", "record_poses", "project_recorded", "ff_steer", "bicycle_step",
     "bicycle_step_into", "steer_hold", "steer_hold_into", "poses", "poses_into", "divergence",
     "substeps_for", "advance", "route_match", "pair_contacts", "speed_cap",

@@ -54,11 +54,15 @@ class MessageBuffers:
             sample[:, h.channels[name]] = values[name]
         self.send_rows(sample, delivered)
 
+    def everyone(self) -> np.ndarray:
+        """The mask that delivers a message to every row."""
+        return np.full(self.history.rows, True)
+
     def send_rows(self, sample: np.ndarray, delivered: np.ndarray | None = None) -> None:
         """:meth:`send` of packed messages (rows x (l, channels...))."""
         h = self.history
         if delivered is None:
-            delivered = np.full(h.rows, True)
+            delivered = self.everyone()
         h.counted(*kernels.send_messages(h.values, h.count, h.newest, sample,
                                          self.min_spacing, delivered))
 
@@ -87,7 +91,7 @@ class MessageBuffers:
     @property
     def relocating(self) -> bool:
         """Some row's pointer is to be found again (:meth:`relink`) before a receive."""
-        return bool(getattr(self, "_relocate", None))
+        return bool(self._relocate)
 
     def locate(self, l: np.ndarray) -> None:
         """Find the pointers of rows marked by :meth:`relink` (before a receive)."""
