@@ -175,8 +175,7 @@ class ContactIntervals:
         length [m]); ``overlap`` [m] if measured; ``sumo``: SUMO's report of it."""
         contact = self.open.get((vehicle, other))
         if contact is None:
-            contact = self.open[(vehicle, other)] = {
-                "t0": t, "l0": l, "t1": t, "l1": l, "peak": None, "sumo": ""}
+            contact = self.open[(vehicle, other)] = {"t0": t, "l0": l, "peak": None, "sumo": ""}
         contact["t1"], contact["l1"] = t, l
         if overlap is not None:
             contact["peak"] = max(contact["peak"] or 0.0, float(overlap))
