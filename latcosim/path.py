@@ -165,7 +165,7 @@ class DesiredPath:
         if not self.closed:
             l = np.clip(l, 0.0, self.length)
         point = self._interpolate(l.reshape(-1))
-        x, y, heading, curvature = point[:, 0] if l.ndim == 0 else point.reshape((4,) + l.shape)
+        x, y, heading, curvature = point.reshape((4,) + l.shape)  # scalars for a scalar l
         return PathPoint(l=l, x=x, y=y, heading=heading, curvature=curvature)
 
     def locate(self, px, py) -> np.ndarray:
