@@ -55,3 +55,4 @@ def test_a_path_not_built_from_a_network_assumes_sumos_default_lane_and_no_repor
     path = DesiredPath.from_polyline(x, 0.0 * x, closed=False)
     assert path.lane_width == 3.2
     assert path.report is None and path.lane_offset is None
+    assert path.lane_changes == []
