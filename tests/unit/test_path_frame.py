@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from latcosim.path import DesiredPath, read_polyline
 
@@ -29,3 +30,23 @@ def test_a_polyline_of_whole_metres_is_read_as_float_coordinates(tmp_path):
     assert x.dtype == np.float64 and y.dtype == np.float64
     assert x.tolist() == [0.0, 10.0, 20.0, 30.0] and y.tolist() == [0.0, 0.0, 5.0, 5.0]
     assert not closed
+
+
+def test_from_polyline_passes_spacing_smoothing_and_window_on():
+    """The sample spacing asked for; a longer smoothing flattens a right-angle corner (same
+    total turn, spread over more length: a lower peak curvature); a wider search window
+    finds a point 8 m from its hint (the default 3 m window stops at the window's edge)."""
+    corner_x = np.concatenate((np.linspace(0.0, 50.0, 51), np.full(50, 50.0)))
+    corner_y = np.concatenate((np.zeros(51), np.linspace(1.0, 50.0, 50)))
+    sharp = DesiredPath.from_polyline(corner_x, corner_y, closed=False, spacing=0.5,
+                                      smoothing_length=1.0)
+    assert sharp.spacing == pytest.approx(0.5, rel=0.02)
+    smooth = DesiredPath.from_polyline(corner_x, corner_y, closed=False, spacing=0.5,
+                                       smoothing_length=8.0)
+    assert np.max(smooth.curve.curvature) < 0.5 * np.max(sharp.curve.curvature)
+    x = np.linspace(0.0, 100.0, 101)
+    wide = DesiredPath.from_polyline(x, 0.0 * x, closed=False, window=10.0)
+    narrow = DesiredPath.from_polyline(x, 0.0 * x, closed=False)
+    far = (np.array([50.0]), np.array([0.5]), np.array([42.0]))
+    assert wide.project(*far).l[0] == pytest.approx(50.0, abs=1e-6)
+    assert narrow.project(*far).l[0] < 46.0
