@@ -171,6 +171,10 @@ def test_route_match_looks_up_the_front_bumper_on_a_circuit_and_an_open_path():
     kernels.route_match(l, 1.0, 2.0, False, junctions, wide, out)
     want[0] = want[2] = True
     assert out.tolist() == want
+    # One vehicle, far off the path on a stretch without junctions.
+    one = np.empty(1, bool)
+    kernels.route_match(np.array([5.0]), 1.0, 2.0, False, junctions, np.ones(1, bool), one)
+    assert one.tolist() == [True]
 
 
 def test_append_rows_is_a_ring_buffer_per_row():
