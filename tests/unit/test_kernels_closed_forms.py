@@ -155,25 +155,32 @@ def test_divergence_flags_each_check_and_its_boundary():
     assert tuple(_divergence(np.zeros((0, 5)), [], [], [])) == (True, False)
 
 
+def _route_match(l, closed, junctions, wide, out):
+    """The junction-map part of route_match: front bumper 1 m ahead, samples 2 m apart, no
+    node exits (and so no speeds)."""
+    kernels.route_match(l, 1.0, 2.0, closed, junctions, wide, np.zeros(0), np.zeros(0), 0.01,
+                        10.0, 0.0, out)
+
+
 def test_route_match_looks_up_the_front_bumper_on_a_circuit_and_an_open_path():
     junctions = np.array([False, True, False, False, True])   # samples 2 m apart
     l = np.array([-3.5, 0.0, 0.5, 2.9, 6.0, 8.5, 9.9, 10.1, 13.0, 21.0])
     out = np.empty(l.size, bool)
-    kernels.route_match(l, 1.0, 2.0, True, junctions, np.zeros(0, bool), out)
+    _route_match(l, True, junctions, np.zeros(0, bool), out)
     # front at l + 1, sample floor(front / 2) wrapped on the 5 samples of a lap.
     want = [junctions[math.floor((x + 1.0) / 2.0) % 5] for x in l]
     assert out.tolist() == want
-    kernels.route_match(l, 1.0, 2.0, False, junctions, np.zeros(0, bool), out)
+    _route_match(l, False, junctions, np.zeros(0, bool), out)
     want = [junctions[min(max(math.floor((x + 1.0) / 2.0), 0), 4)] for x in l]
     assert out.tolist() == want
     wide = np.zeros(l.size, bool)
     wide[[0, 2]] = True
-    kernels.route_match(l, 1.0, 2.0, False, junctions, wide, out)
+    _route_match(l, False, junctions, wide, out)
     want[0] = want[2] = True
     assert out.tolist() == want
     # One vehicle, far off the path on a stretch without junctions.
     one = np.empty(1, bool)
-    kernels.route_match(np.array([5.0]), 1.0, 2.0, False, junctions, np.ones(1, bool), one)
+    _route_match(np.array([5.0]), False, junctions, np.ones(1, bool), one)
     assert one.tolist() == [True]
 
 
