@@ -42,7 +42,7 @@ def resolve_config(config, overrides: Mapping[str, Any] | None = None,
     ``out`` (the results folder) applied; checked as ``latcosim run`` checks it."""
     import copy
 
-    from latcosim import config as configuration
+    from latcosim.config import run_config as configuration
 
     if isinstance(config, configuration.Config):
         data, base = configuration.to_dict(config), Path.cwd()
@@ -92,8 +92,8 @@ class Run:
         if self._results is not None:
             return getattr(self._results, name)
         if name not in self._tables:
-            from latcosim.exports import table_file
-            from latcosim.readback import read_table
+            from latcosim.results.exports import table_file
+            from latcosim.results.readback import read_table
 
             if name == "events" and not table_file(self.directory, name).is_file():
                 self._tables[name] = pd.DataFrame(columns=["t", "l", "vehicle", "kind",
@@ -114,7 +114,7 @@ class Run:
         if self._results is not None:
             return self._results.meta
         if "meta" not in self._tables:
-            from latcosim.readback import read_meta
+            from latcosim.results.readback import read_meta
 
             self._tables["meta"] = read_meta(self.directory)
         return self._tables["meta"]
@@ -131,14 +131,14 @@ class Run:
 
     def report(self) -> str:
         """The text the CLI prints: norms, window, verdict."""
-        from latcosim.results import Results
+        from latcosim.results.tables import Results
 
         return Results(self.path, self.trajectory, self.errors, self.summary, self.meta,
                        self.events).report()
 
     def save(self, directory: str | Path) -> Path:
         """Write the results folder (the CLI's contract) into ``directory``."""
-        from latcosim.results import Results
+        from latcosim.results.tables import Results
 
         results = self._results or Results(self.path, self.trajectory, self.errors,
                                            self.summary, self.meta, self.events)
@@ -148,7 +148,7 @@ class Run:
     def plot(self, out: str | Path | None = None, file_format: str = "png") -> list[Path]:
         """Write the figures (``latcosim plot``) into ``out`` (default: the results
         folder's ``figures/``); a run must be saved (or loaded) first."""
-        from latcosim.plots import plot_results
+        from latcosim.results.plots import plot_results
 
         if self.directory is None:
             raise LatcosimError("save the run first (run.save(DIR)) or give run(..., out=DIR)")
@@ -179,7 +179,7 @@ def run(config: ConfigLike, overrides: Mapping[str, Any] | None = None,
         Its tables, metadata and verdicts. A run cut short (a time limit, Ctrl-C) has
         ``complete`` false and says why in ``meta["message"]``.
     """
-    from latcosim import cosim
+    from latcosim.cosim import loop as cosim
 
     resolved = resolve_config(config, overrides, out)
     result = Run(cosim.run(resolved, progress=progress))
@@ -192,7 +192,7 @@ def run(config: ConfigLike, overrides: Mapping[str, Any] | None = None,
 
 def load(directory: str | Path) -> Run:
     """A results folder written by ``latcosim run`` (or :meth:`Run.save`) as a :class:`Run`."""
-    from latcosim.readback import folder_of, read_meta
+    from latcosim.results.readback import folder_of, read_meta
 
     directory = folder_of(Path(directory))
     run = Run(directory=directory)
@@ -208,13 +208,13 @@ def analyze(config: ConfigLike | None = None, overrides: Mapping[str, Any] | Non
     resolved = resolve_config(config, overrides, require_road=False)
     strategy = resolved.controller.strategy
     if strategy not in ("ff", "lfp"):
-        from latcosim.baselines_theory import analyze_baseline
+        from latcosim.theory.baselines import analyze_baseline
 
         return analyze_baseline(strategy, resolved.vehicle, resolved.platoon.speed,
                                 resolved.controller,
                                 resolved.platoon.initial_spacing(resolved.vehicle.length),
                                 resolved.platoon.vehicles)
-    from latcosim.analysis import analyze as analyze_config
+    from latcosim.theory.analysis import analyze as analyze_config
 
     return analyze_config(resolved.vehicle, resolved.platoon.speed, resolved.controller)
 
@@ -251,7 +251,7 @@ def sweep(file: str | Path, out: str | Path | None = None, workers: int | None =
           scheduler: str | None = None, progress: bool = False) -> Sweep:
     """``latcosim sweep``: run every point of a sweep file not done before (each in its own
     process) and summarise; see the README's "Sweeps"."""
-    from latcosim.sweep_run import run_sweep
+    from latcosim.studies.sweep_run import run_sweep
 
     outcome = run_sweep(Path(file), Path(out) if out is not None else None, workers,
                         scheduler, not progress)

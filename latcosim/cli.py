@@ -33,7 +33,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _bench_cases() -> str:
-    from latcosim.bench import cases
+    from latcosim.studies.bench import cases
 
     suite = cases()
     width = max(len(c.name) for c in suite)
@@ -46,7 +46,7 @@ class _Strategies:
     starts without importing the controllers)."""
 
     def _names(self):
-        from controllers.registry import STRATEGIES
+        from latcosim.controllers.registry import STRATEGIES
 
         return list(STRATEGIES)
 
@@ -260,9 +260,9 @@ def _quick_config(args) -> dict:
 
 
 def _run(args) -> int:
-    from latcosim import config as configuration
-    from latcosim import cosim
-    from latcosim.interrupts import die_with_parent
+    from latcosim.config import run_config as configuration
+    from latcosim.cosim import loop as cosim
+    from latcosim.cosim.interrupts import die_with_parent
 
     die_with_parent()
 
@@ -279,8 +279,8 @@ def _run(args) -> int:
         config = configuration.load_file(args.config, overrides)
     else:
         config = configuration.load(_quick_config(args), Path.cwd(), overrides)
-    from latcosim import interrupts
-    from latcosim.folder import claim, read_meta
+    from latcosim.cosim import interrupts
+    from latcosim.results.folder import claim, read_meta
 
     with claim(Path(config.output.directory), args.overwrite) as held:
         log = held.folder / "sumo.log"
@@ -297,7 +297,7 @@ def _run(args) -> int:
     if results.meta.get("sumo_log"):
         print(f"latcosim: {results.meta['sumo_log']}", file=sys.stderr)
     if config.output.figures and len(results.summary):
-        from latcosim.plots import plot_results
+        from latcosim.results.plots import plot_results
 
         print(f"figures: {plot_results(out)[0].parent}")
     if not results.complete:
@@ -309,12 +309,12 @@ def _run(args) -> int:
 
 
 def _plot(args) -> int:
-    from latcosim.plots import plot_results
+    from latcosim.results.plots import plot_results
 
     if not args.results.is_dir():
         raise LatcosimError(f"results folder not found: {args.results}")
     if (args.results / "sweep_summary.csv").is_file():
-        from latcosim.sweep_plots import plot_sweep
+        from latcosim.studies.sweep_plots import plot_sweep
 
         try:
             written = plot_sweep(args.results, args.out)
@@ -336,7 +336,7 @@ def _plot(args) -> int:
 
 
 def _theory_config(args):
-    from latcosim import config as configuration
+    from latcosim.config import run_config as configuration
 
     if args.config is None:
         return configuration.load({}, Path.cwd(), args.overrides, require_road=False)
@@ -346,14 +346,14 @@ def _theory_config(args):
 def _analyze(args) -> int:
     import json
 
-    from latcosim.analysis import analyze, report
+    from latcosim.theory.analysis import analyze, report
 
     if args.strategy is not None:
         args.overrides = [*args.overrides, f"controller.strategy={args.strategy!r}"]
     config = _theory_config(args)
     strategy = config.controller.strategy
     if strategy not in ("ff", "lfp"):
-        from latcosim.baselines_theory import analyze_baseline, report_baseline
+        from latcosim.theory.baselines import analyze_baseline, report_baseline
 
         if args.bode is not None:
             raise LatcosimError(f"--bode draws the ff and lfp maps; drop it for '{strategy}'")
@@ -370,7 +370,7 @@ def _analyze(args) -> int:
         return 0
     result = analyze(config.vehicle, config.platoon.speed, config.controller)
     if args.bode is not None:
-        from latcosim.theory_plots import bode
+        from latcosim.theory.plots import bode
 
         bode(config.vehicle, config.platoon.speed, config.controller, args.bode)
     bad = _non_finite(result)
@@ -408,8 +408,8 @@ def _non_finite(value, where: str = "") -> str:
 def _design(args) -> int:
     import numpy as np
 
-    from latcosim import design
-    from latcosim.theory_plots import gain_map_figure, speed_sweep_figure
+    from latcosim.theory import design
+    from latcosim.theory.plots import gain_map_figure, speed_sweep_figure
 
     config = _theory_config(args)
     grid = design.parse_grid(args.grid)
@@ -461,7 +461,7 @@ def _spans(speeds) -> str:
 
 
 def _check(args) -> int:
-    from latcosim.check import check, report_text
+    from latcosim.theory.check import check, report_text
 
     print(report_text(check(args.results)))
     return 0
@@ -470,7 +470,7 @@ def _check(args) -> int:
 def _config(args) -> int:
     import tomli_w
 
-    from latcosim import config as configuration
+    from latcosim.config import run_config as configuration
 
     config = _theory_config(args)
     print(tomli_w.dumps(configuration.to_dict(config)), end="")
@@ -478,7 +478,7 @@ def _config(args) -> int:
 
 
 def _sweep(args) -> int:
-    from latcosim.sweep_run import run_sweep
+    from latcosim.studies.sweep_run import run_sweep
 
     outcome = run_sweep(args.sweep, args.out, args.workers, args.scheduler, args.quiet,
                         args.dry_run)
@@ -497,7 +497,7 @@ def _sweep(args) -> int:
 
 
 def _bench(args) -> int:
-    from latcosim.bench import cases, run_suite
+    from latcosim.studies.bench import cases, run_suite
 
     known = [c.name for c in cases()]
     unknown = [c for c in args.cases or [] if c not in known]
@@ -523,7 +523,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     import warnings
 
-    from latcosim import interrupts
+    from latcosim.cosim import interrupts
 
     interrupts.install(raising=False)  # the parser already imports the controllers (numpy)
     try:
@@ -572,14 +572,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def _preload(command: str) -> None:
     """Import the heavy modules of ``command`` while a signal is only noted (see
-    :func:`latcosim.interrupts.install`)."""
+    :func:`latcosim.cosim.interrupts.install`)."""
     import numpy  # noqa: F401
     import pandas  # noqa: F401
 
     if command == "run":
         import pyarrow.csv  # noqa: F401
 
-        from latcosim import cosim  # noqa: F401
+        from latcosim.cosim import loop as cosim  # noqa: F401
         try:
             import libsumo  # noqa: F401
         except ImportError:

@@ -9,21 +9,20 @@ same order as the numpy code it replaced (kept as the reference in the unit test
 results agree to the last bit or within 1e-12.
 
 Compiled once per machine: ``cache=True`` keeps the machine code next to this file
-(``__pycache__``); :func:`compile_seconds` reports what the first import of a fresh cache
-costs (see ``latcosim bench``). The kernels are written as plain functions and compiled by
-name at the end of the module (:data:`KERNELS`, :data:`INLINED`), not decorated: mutmut
-mutates only undecorated functions, and with ``NUMBA_DISABLE_JIT=1`` (``njit`` then returns
-the function itself) its mutants run as Python (tests/README.md). A kernel calling another
-finds the other's compiled dispatcher in the module's globals when it is compiled (at its
-first call, after the module has run). Units as in the modules that call them: positions [m], angles
-[rad], speeds [m/s], arc lengths [m].
+(``__pycache__``); :func:`latcosim.studies.bench.compile_seconds` reports what the first import
+of a fresh cache costs (see ``latcosim bench``). The kernels are written as plain functions and
+compiled by name at the end of the module (:data:`KERNELS`, :data:`INLINED`), not decorated:
+mutmut mutates only undecorated functions, and with ``NUMBA_DISABLE_JIT=1`` (``njit`` then
+returns the function itself) its mutants run as Python (tests/README.md). A kernel calling
+another finds the other's compiled dispatcher in the module's globals when it is compiled (at
+its first call, after the module has run). Units as in the modules that call them: positions
+[m], angles [rad], speeds [m/s], arc lengths [m].
 """
 
 from __future__ import annotations
 
 import inspect
 import math
-import time
 
 import numba
 import numpy as np
@@ -47,7 +46,7 @@ def _mod(a, b):
 
 
 def wrap(angle):
-    """An angle [rad] wrapped to (-pi, pi] (:func:`latcosim.path.wrap_angle`)."""
+    """An angle [rad] wrapped to (-pi, pi] (:func:`latcosim.road.path.wrap_angle`)."""
     return math.pi - _mod(math.pi - angle, TWO_PI)
 
 
@@ -58,7 +57,7 @@ def _floor_div(i, n):
 
 
 # ---------------------------------------------------------------------------------------
-# The desired path (:class:`latcosim.path.DesiredPath`). ``meta``: spacing [m], back
+# The desired path (:class:`latcosim.road.path.DesiredPath`). ``meta``: spacing [m], back
 # (samples searched behind the hint), width (segments searched), n (samples of a lap or of
 # the path), closed (1.0 / 0.0), turn (heading gain of a lap [rad]), length [m].
 
@@ -120,7 +119,7 @@ def _project_one(px, py, hint, segments, meta):
 
 
 def project_path(px, py, hint, segments, samples, meta, out):
-    """:meth:`latcosim.path.DesiredPath.project`: rows ``(l, e_lat, heading, curvature)``
+    """:meth:`latcosim.road.path.DesiredPath.project`: rows ``(l, e_lat, heading, curvature)``
     of each point, into ``out`` (4, n)."""
     closed, length = meta[4] != 0.0, meta[6]
     for j in range(px.size):
@@ -130,14 +129,14 @@ def project_path(px, py, hint, segments, samples, meta, out):
         out[0, j], out[1, j], out[2, j], out[3, j] = l, e_lat, heading, curvature
 
 
-# Rows of the packed observation (:func:`track`, :class:`controllers.base.Observation`).
+# Rows of the packed observation (:func:`track`, :class:`latcosim.controllers.base.Observation`).
 OBS_X, OBS_Y, OBS_PSI, OBS_VX, OBS_VY, OBS_R, OBS_L, OBS_E_LAT, OBS_E_HEADING = range(9)
 OBS_E_LAT_RATE, OBS_E_HEADING_RATE, OBS_L_RATE, OBS_CURVATURE, OBS_HEADING = range(9, 14)
 OBS_ROWS = 14
 
 
 def _rates(e_lat, e_heading, curvature, vx, vy, r):
-    """:func:`latcosim.tracking.error_rates` of one vehicle: ``(d e_lat/dt, d e_heading/dt,
+    """:func:`latcosim.vehicle.tracking.error_rates` of one vehicle: ``(d e_lat/dt, d e_heading/dt,
     dl/dt)``."""
     cos, sin = math.cos(e_heading), math.sin(e_heading)
     l_rate = (vx * cos - vy * sin) / (1.0 - curvature * e_lat)
@@ -146,7 +145,7 @@ def _rates(e_lat, e_heading, curvature, vx, vy, r):
 
 def error_rates(e_lat, e_heading, curvature, vx, vy, r):
     """Rows ``(d e_lat/dt, d e_heading/dt, dl/dt)`` (3, n) of
-    :func:`latcosim.tracking.error_rates`."""
+    :func:`latcosim.vehicle.tracking.error_rates`."""
     out = np.empty((3, e_lat.size))
     for j in range(e_lat.size):
         out[0, j], out[1, j], out[2, j] = _rates(e_lat[j], e_heading[j], curvature[j], vx[j],
@@ -181,7 +180,7 @@ def track(state, vx, hint, segments, samples, meta, out):
 
 
 def _feedback(gains, e_lat, e_heading, e_lat_rate, e_heading_rate):
-    """``-K_P e - K_D e_dot`` (:func:`controllers.base.feedback`)."""
+    """``-K_P e - K_D e_dot`` (:func:`latcosim.controllers.base.feedback`)."""
     total = gains[0] * e_lat + gains[1] * e_heading
     if gains[2] != 0.0:
         total = total + gains[2] * e_lat_rate
@@ -191,7 +190,7 @@ def _feedback(gains, e_lat, e_heading, e_lat_rate, e_heading_rate):
 
 
 def _k_ff(vehicle, vx, k_theta):
-    """:func:`controllers.gains.feedforward_gain` [m] at speed ``vx``."""
+    """:func:`latcosim.controllers.gains.feedforward_gain` [m] at speed ``vx``."""
     a, b, cf, cr, m = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4]
     return a + b + m * (vx * vx) / (a + b) * (b / cf - a / cr + a / cr * k_theta) - b * k_theta
 
@@ -205,8 +204,8 @@ def feedforward_gains(vehicle, vx, k_theta, k_ff):
 
 
 # ---------------------------------------------------------------------------------------
-# Ring buffers (:class:`latcosim.history.History`): ``values`` (capacity, rows, channels),
-# sample k of a row in slot k % capacity; ``count`` samples so far per row.
+# Ring buffers (:class:`latcosim.information.history.History`): ``values`` (capacity, rows,
+# channels), sample k of a row in slot k % capacity; ``count`` samples so far per row.
 
 
 def append_rows(values, count, newest, mask, sample):
@@ -237,8 +236,8 @@ def _clip_sample(k, count, capacity):
 
 
 def receive_messages(values, count, pointer, l, width):
-    """:meth:`latcosim.v2v.MessageBuffers.receive`: the messages bracketing each row's arc
-    length ``l`` [m] among ``width`` from two before its pointer, interpolated (rows x
+    """:meth:`latcosim.information.v2v.MessageBuffers.receive`: the messages bracketing each row's
+    arc length ``l`` [m] among ``width`` from two before its pointer, interpolated (rows x
     channels, channel 0 is the sender's ``l``), and whether a pair brackets ``l``. Moves
     the pointers as the numpy code did (one scan, stopped at the first message past ``l``:
     O(1) per row while the pointer follows)."""
@@ -283,7 +282,7 @@ def receive_messages(values, count, pointer, l, width):
 
 def lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, count, pointer,
               buffer_width, out, valid, outgoing):
-    """The LFP law of a group (:class:`controllers.learn_from_predecessor.
+    """The LFP law of a group (:class:`latcosim.controllers.learn_from_predecessor.
     LearnFromPredecessor`) on the packed observation ``obs``: steering [rad], ``u_l``
     [rad] (rows of ``out``), ``v2v_valid`` (into ``valid``), and the followers' outgoing
     messages (into ``outgoing``: rows x (l, y.., dy.., u_l)) of the senders. Receives from
@@ -327,8 +326,8 @@ def lfp_steer(obs, followers, senders, gains, vehicle, k_ff, width, values, coun
 
 
 def send_messages(values, count, newest, sample, min_spacing, delivered):
-    """:meth:`latcosim.v2v.MessageBuffers.send` of packed messages ``sample`` (rows x (l,
-    channels...)): kept on the rows ``delivered`` where the sender's ``l`` advanced by
+    """:meth:`latcosim.information.v2v.MessageBuffers.send` of packed messages ``sample`` (rows x
+    (l, channels...)): kept on the rows ``delivered`` where the sender's ``l`` advanced by
     ``min_spacing`` [m] (or the row is empty). Returns the fewest and most samples."""
     mask = np.empty(count.size, np.bool_)
     for row in range(count.size):
@@ -348,7 +347,7 @@ def lfp_steer_send(obs, followers, senders, gains, vehicle, k_ff, width, values,
 
 
 def record_poses(values, count, newest, x, y, psi, visible, min_spacing):
-    """:meth:`latcosim.sensing.RecordedPaths.record`: append the sensed poses where the
+    """:meth:`latcosim.information.sensing.RecordedPaths.record`: append the sensed poses where the
     predecessor moved ``min_spacing`` [m] since the last recorded one (or the row is empty)
     and is ``visible``; channels x, y, psi, s. Returns the fewest and most samples."""
     rows = count.size
@@ -386,7 +385,7 @@ stops (:func:`project_recorded`)."""
 
 
 def project_recorded(values, count, pointer, px, py, psi, back, width, span, local, out):
-    """:meth:`latcosim.sensing.RecordedPaths.project`: rows ``(s, e_lat, e_heading,
+    """:meth:`latcosim.information.sensing.RecordedPaths.project`: rows ``(s, e_lat, e_heading,
     curvature)`` of the followers' C.G.s on their recorded paths, into ``out`` (4, rows);
     moves the pointers. The search covers the ``width`` samples from ``back`` before the pointer;
     ``local`` walks from the pointer's segment towards smaller distances and stops once
@@ -460,7 +459,7 @@ def project_recorded(values, count, pointer, px, py, psi, back, width, span, loc
 
 
 def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference, steer):
-    """The FF law's steering [rad] (:class:`controllers.feedback_feedforward.
+    """The FF law's steering [rad] (:class:`latcosim.controllers.feedback_feedforward.
     FeedbackFeedforward`): leaders on the desired path (packed observation ``obs``),
     followers on their recorded paths (``reference``: rows s, e_lat, e_heading, curvature
     of :func:`project_recorded`), into ``steer``."""
@@ -481,7 +480,7 @@ def ff_steer(obs, leaders, followers, senders, gains, vehicle, k_ff, reference, 
 
 
 # ---------------------------------------------------------------------------------------
-# The dynamic bicycle with linear tyres (:func:`latcosim.vehicle.step`).
+# The dynamic bicycle with linear tyres (:func:`latcosim.vehicle.bicycle.step`).
 
 
 def bicycle_step(state, delta, steer_rate, vx, substeps, h, v_min, vehicle):
@@ -495,7 +494,7 @@ def bicycle_step_into(state, delta, steer_rate, vx, substeps, h, v_min, vehicle,
     """RK4 in ``substeps`` sub-steps of ``h`` [s] of the paper's model for each vehicle
     (rows of ``state``: X, Y, psi, vy, r), the steering ramping from ``delta`` at
     ``steer_rate`` [rad/s]; the same arithmetic, in the same order, as
-    :func:`latcosim.vehicle.step`'s numpy code. The new state goes into ``out`` (n, 5)."""
+    :func:`latcosim.vehicle.bicycle.step`'s numpy code. The new state goes into ``out`` (n, 5)."""
     a, b, cf, cr, m, iz = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4], vehicle[5]
     half, sixth = 0.5 * h, h / 6.0
     kx = np.empty(4)
@@ -568,8 +567,8 @@ def poses(state, to_front):
 
 def poses_into(state, to_front, out):
     """Rows ``(x, y, SUMO angle [deg])`` of the front bumpers ``to_front`` [m] ahead of the
-    C.G.s (:func:`latcosim.vehicle.front_bumper`, :func:`latcosim.vehicle.sumo_angle`),
-    into ``out`` (3, n)."""
+    C.G.s (:func:`latcosim.vehicle.bicycle.front_bumper`,
+    :func:`latcosim.vehicle.bicycle.sumo_angle`), into ``out`` (3, n)."""
     for j in range(state.shape[0]):
         psi = state[j, 2]
         out[0, j] = state[j, 0] + to_front * math.cos(psi)
@@ -578,7 +577,7 @@ def poses_into(state, to_front, out):
 
 
 def divergence(state, e_heading, vx, ramp, half_pi, lateral_limit, rate_limit):
-    """The checks of :meth:`latcosim.group.Group._check` in one pass: ``(sound, fast)``,
+    """The checks of :meth:`latcosim.cosim.group.Group._check` in one pass: ``(sound, fast)``,
     ``sound`` false when a state is not finite, ``|e_heading| > half_pi`` or
     ``|r| max(vx, 3) > lateral_limit``; ``fast`` when some ``|ramp| > rate_limit``."""
     total = 0.0
@@ -597,7 +596,7 @@ def divergence(state, e_heading, vx, ramp, half_pi, lateral_limit, rate_limit):
 
 
 def substeps_for(vx, dt, vehicle, v_min):
-    """:func:`latcosim.vehicle.substeps` (RK4 sub-steps keeping ``|lambda| dt`` of the tyre
+    """:func:`latcosim.vehicle.bicycle.substeps` (RK4 sub-steps keeping ``|lambda| dt`` of the tyre
     dynamics below 0.5) and the slowest speed [m/s] (``v_min`` without vehicles)."""
     slowest = vx[0] if vx.size else v_min
     for j in range(1, vx.size):
@@ -638,7 +637,7 @@ def advance(state, obs, wanted, previous, has_previous, vx, dt, vehicle, limits,
 
 def route_match(l, to_front, step, closed, junctions, wide, exits, vx, sumo_step, length,
                 approach, out):
-    """:meth:`latcosim.group.Group.on_route`: into ``out``, whether each vehicle's front
+    """:meth:`latcosim.cosim.group.Group.on_route`: into ``out``, whether each vehicle's front
     bumper (``to_front`` [m] ahead of its C.G. at arc length ``l`` [m]) is in the junction
     map (samples ``step`` [m] apart, wrapping on a circuit, clipped on an open path), the
     vehicle is ``wide`` (an empty ``wide``: none is), or the front bumper of the pose being
@@ -669,7 +668,7 @@ def route_match(l, to_front, step, closed, junctions, wide, exits, vx, sumo_step
 
 
 def speed_cap(l, length, profile_l, profile_cap, base, sent, change, cap, changed):
-    """:meth:`latcosim.speed_cap.SpeedCap.apply` without SUMO: into ``cap`` the cap [m/s]
+    """:meth:`latcosim.cosim.speed_cap.SpeedCap.apply` without SUMO: into ``cap`` the cap [m/s]
     at arc lengths ``l`` [m] (the ``profile_l, profile_cap`` interpolated as ``np.interp``
     does, ``l`` wrapped on a circuit of ``length`` [m], 0 for an open path), limited to each
     vehicle's own maximum ``base`` [m/s]; into ``changed`` whether it moved more than
@@ -698,7 +697,7 @@ def pair_contacts(cx, cy, c, s, length, width, limit, depth):
     """The overlaps of one group's bodies with each other (centres ``cx, cy`` [m], headings
     as ``c, s`` = cos, sin, one ``length`` and ``width`` [m]): for each pair ``(i, j)``,
     ``i < j``, in the order of ``np.triu_indices``, into ``depth`` the penetration depth
-    [m] of :func:`latcosim.rectangles.overlap_depth` (the same arithmetic) if the centres
+    [m] of :func:`latcosim.vehicle.rectangles.overlap_depth` (the same arithmetic) if the centres
     are nearer than ``limit`` [m], else -inf. Returns the number of pairs that overlap."""
     hl, hw = 0.5 * length, 0.5 * width
     n, p, count = cx.size, 0, 0
@@ -750,8 +749,9 @@ INLINED = ("_mod", "wrap", "_floor_div", "_rates", "_feedback", "_k_ff", "_clip_
 """Scalar helpers compiled with ``njit(cache=True, inline="always")`` (inlined into the
 kernels that call them)."""
 
-PYTHON_ONLY = ("compile_seconds", "warm_up")
-"""The functions of this module that stay Python."""
+PYTHON_ONLY = ()
+"""The functions of this module that stay Python (none: the warm-up of ``latcosim bench``
+runs a whole step, so it lives in :mod:`latcosim.studies.bench`)."""
 
 for _name in KERNELS + INLINED:
     _kernel = globals()[_name]
@@ -762,71 +762,3 @@ for _name in KERNELS + INLINED:
     globals()[_name] = njit(cache=True, **({"inline": "always"} if _name in INLINED else {}))(
         _kernel)
 del _name, _kernel
-
-
-# pragma: no mutate start
-# (warm-up and timing for latcosim bench, not the per-step arithmetic)
-
-
-def compile_seconds() -> dict:
-    """Seconds the kernels took to get ready in this process, ``{"kernels_ready_s": s}``:
-    each one loaded from the on-disk cache, or compiled (the first time on a machine) and
-    cached. Calls each kernel once on tiny inputs."""
-    start = time.perf_counter()
-    warm_up()
-    return {"kernels_ready_s": round(time.perf_counter() - start, 3)}
-
-
-def warm_up() -> None:
-    """Run each kernel once as a step of the product calls it (a small circuit, LFP and FF
-    platoons of three, 3 steps): compiles them, or loads them from the cache, for the
-    argument types the product passes."""
-    from controllers.base import Observation
-    from controllers.gains import ControllerGains
-    from controllers.registry import make_controller
-    from latcosim import vehicle
-    from latcosim.channel import Information
-    from latcosim.geometry import Curve
-    from latcosim.path import DesiredPath
-
-    l = np.arange(0.0, 100.0 * np.pi, 0.2)
-    u = l / 50.0
-    path = DesiredPath(Curve(l, 50.0 * np.cos(u), 50.0 * np.sin(u), u + 0.5 * np.pi,
-                             np.full(len(l), 0.02)), True)
-    p = vehicle.BicycleParameters()
-    path.at(np.array([1.0]))
-    path.project(np.array([50.0]), np.array([0.0]), np.array([0.0]))
-    for strategy in ("lfp", "ff"):
-        controller = make_controller(ControllerGains(strategy=strategy), p, 3, 10.0,
-                                     Information(path=path))
-        l = np.array([20.0, 10.0, 0.0])
-        at = path.at(l)
-        state = np.column_stack((at.x, at.y, at.heading, np.zeros(3), np.zeros(3)))
-        vx, previous = np.full(3, 10.0), None
-        for k in range(3):
-            rows = path.track(state, vx, l)
-            command = controller.steer(Observation.of_rows(rows, 0.01 * k, None))
-            steer, ramp = steer_hold(command.steer, command.steer if previous is None
-                                     else previous, previous is not None, p.max_steer, 0.01)
-            previous = steer
-            state = vehicle.step(state, steer, vx, 0.01, p, ramp)
-            divergence(state, rows[OBS_E_HEADING], vx, ramp, 1.5, 30.0, 10.0)
-            poses(state, p.cg_to_front_bumper)
-            limits = np.array([p.max_steer, 10.0, 1.6, p.cg_to_front_bumper, 1.0, 1.5, 30.0,
-                               10.0])
-            advance(state, rows, command.steer, steer, True, vx, 0.01, vehicle.vehicle_row(p),
-                    limits, np.zeros(3, np.bool_), np.empty((3, 5)), np.empty((5, 3)),
-                    np.empty(3, np.bool_))
-            l = rows[OBS_L]
-    error_rates(l, l, l, l, l, l)
-    for wide in (np.zeros(0, np.bool_), np.zeros(3, np.bool_)):
-        for exits in (np.zeros(0), np.array([1.0])):
-            for speeds in (np.zeros(0), l):
-                route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, exits, speeds,
-                            0.01, 4.0, 6.0, np.empty(3, np.bool_))
-    feedforward_gains(np.ones(6), l, 0.5, math.nan)
-    pair_contacts(l, l, l, l, 4.5, 1.8, 10.0, np.empty(3))
-    for length in (0.0, 100.0):
-        speed_cap(l, length, np.arange(3.0), np.ones(3), np.ones(3), np.ones(3), 0.05,
-                  np.empty(3), np.empty(3, np.bool_))
-# pragma: no mutate end

@@ -19,7 +19,7 @@ import typing
 from hypothesis import HealthCheck, Phase, settings
 from hypothesis import strategies as st
 
-from latcosim.config import Config
+from latcosim.config.run_config import Config
 
 SCALE = float(os.environ.get("LATCOSIM_FUZZ_EXAMPLES", "1"))
 

@@ -31,10 +31,10 @@ LAWS = ["ff", "lfp", "pure_pursuit", "stanley", "look_ahead"]
 
 def theory_verdicts() -> dict[str, str]:
     """The linear theory's e_lat verdict per law at Table I/II, 10 m/s, 20 m spacing."""
-    from controllers.gains import ControllerGains
-    from latcosim.analysis import analyze
-    from latcosim.baselines_theory import analyze_baseline
-    from latcosim.vehicle import BicycleParameters
+    from latcosim.controllers.gains import ControllerGains
+    from latcosim.theory.analysis import analyze
+    from latcosim.theory.baselines import analyze_baseline
+    from latcosim.vehicle.bicycle import BicycleParameters
 
     p, out = BicycleParameters(), {}
     cases = analyze(p, 10.0, ControllerGains())["cases"]

@@ -43,8 +43,8 @@ def run_case(case: dict, config_file: Path, overrides: list[str], measure,
     ``message`` and an empty frame. With ``keep``, the run's whole results folder is
     written there.
     """
-    from latcosim import config as configuration
-    from latcosim import cosim
+    from latcosim.config import run_config as configuration
+    from latcosim.cosim import loop as cosim
 
     row = dict(case)
     wall = time.perf_counter()

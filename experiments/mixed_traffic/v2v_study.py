@@ -131,7 +131,7 @@ def run_case(case: dict, vehicles: int, keep: Path | None = None) -> tuple[dict,
 def time_gap(vehicles: int) -> float:
     """``platoon.spacing / platoon.speed`` of the study's config [s]: a message sent at arc
     length ``l`` reaches the follower in time for ``l`` only if its delay is shorter."""
-    from latcosim import config as configuration
+    from latcosim.config import run_config as configuration
 
     platoon = configuration.load_file(CONFIG, overrides(grid()[0], vehicles)).platoon
     return platoon.spacing / platoon.speed

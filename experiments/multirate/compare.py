@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from latcosim import config as configuration
-from latcosim import cosim
+from latcosim.config import run_config as configuration
+from latcosim.cosim import loop as cosim
 
 HERE = Path(__file__).resolve().parent
 EXPERIMENTS = HERE.parent

@@ -99,7 +99,7 @@ class Route:
 
 def sumo_path(path: str) -> Path:
     """A ``sumo:`` path resolved in the installed SUMO."""
-    from latcosim.config import resolve_path
+    from latcosim.config.run_config import resolve_path
 
     return Path(resolve_path(path, Path.cwd()))
 

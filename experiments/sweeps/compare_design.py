@@ -6,7 +6,7 @@ Usage::
 
 Reads ``SWEEP/sweep_summary.csv`` (swept keys ``platoon.speed`` and ``controller.k_lp``) and
 each run's resolved ``config.toml``; for each point the theory's verdict on the LFP lateral
-map ``H = 1 + G (K_LP + K_LD s)`` at that speed (``latcosim.design.gain_map``: ``|H| < 1`` at
+map ``H = 1 + G (K_LP + K_LD s)`` at that speed (``latcosim.theory.design.gain_map``: ``|H| < 1`` at
 every finite spatial frequency, and the closed loop stable), next to the co-simulation's
 (every vehicle-to-vehicle ratio of ``l2_e_lat`` below 1). Writes ``SWEEP/compare_design.csv``
 and ``SWEEP/figures/compare_design.png``, and prints the agreement.
@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from latcosim import config as configuration
-from latcosim import design
-from latcosim.theory import closed_loop
+from latcosim.config import run_config as configuration
+from latcosim.theory import design
+from latcosim.theory.model import closed_loop
 
 X, Y = "platoon.speed", "controller.k_lp"
 

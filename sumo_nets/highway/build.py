@@ -43,7 +43,7 @@ SAGITTA = 0.005  # [m] max. distance between a curve and the chords of its shape
 # [m] max. chord length in curves (straights get no inner shape points). The sagitta
 # rule alone gives 4-5.7 m chords on R = 400-800 m; latcosim's path smoothing (1 m
 # smoothing length) then leaves a curvature ripple of +-25..90 % at every shape point.
-# 2 m chords keep it within +-4 % (measured with latcosim.path.DesiredPath).
+# 2 m chords keep it within +-4 % (measured with latcosim.road.path.DesiredPath).
 DS_MAX = 2.0
 JUNCTION_GAP = 2.0  # [m] length of the junctions on the main line (edges stop short)
 PRIORITY_MAIN = 3

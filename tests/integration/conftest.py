@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from latcosim import config as configuration
-from latcosim import cosim
+from latcosim.config import run_config as configuration
+from latcosim.cosim import loop as cosim
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"

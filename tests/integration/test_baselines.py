@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from latcosim import cosim
+from latcosim.cosim import loop as cosim
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 

@@ -18,7 +18,8 @@ import re
 
 import pytest
 
-from latcosim import bench, cli
+from latcosim import cli
+from latcosim.studies import bench
 from tests.integration.conftest import ROOT
 
 STEPS = 300

@@ -11,9 +11,9 @@ import time
 import pandas as pd
 import pytest
 
-from latcosim import config as configuration
-from latcosim import contract
 from latcosim.api import load
+from latcosim.config import run_config as configuration
+from latcosim.results import contract
 from tests.integration.conftest import EXPERIMENTS, TEST_TRACK, assert_roster
 
 NET = TEST_TRACK / "test_track.net.xml"

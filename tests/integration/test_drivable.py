@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim.config import sumo_home
+from latcosim.config.run_config import sumo_home
 
 BS3D = sumo_home() / "tools" / "game" / "bs3d" / "bs.net.xml"
 BS3D_ROUTE = ("7782975#0 7782975#1 7782975#2 7782975#3 7782975#4 108892340#0 108892340#1 "

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 import latcosim
-from latcosim.results import Results
+from latcosim.results.tables import Results
 from tests.integration.conftest import EXPERIMENTS, assert_roster, ids
 
 FCD_ATTRIBUTES = ["id", "x", "y", "angle", "type", "speed", "pos", "lane", "slope"]

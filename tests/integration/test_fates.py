@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from latcosim import cosim
 from latcosim.cli import main
+from latcosim.cosim import loop as cosim
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 TELEPORT_REMOVES = ('simulation.sumo_options=["--time-to-teleport", "5", '

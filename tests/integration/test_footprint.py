@@ -4,7 +4,7 @@ On a straight two-lane road (3.2 m lanes, lateral resolution 0.4) a vehicle ``p`
 lane 0 at 5 m/s while a car or a truck comes from behind on lane 1 at 15 m/s. The *native
 twin* moves ``p`` sideways with SUMO's own sublane model (``changeSublane``); the latcosim
 run places ``p`` at the same lateral offsets step by step as latcosim does (``moveToXY`` of
-the exact pose after SUMO's longitudinal move, :class:`latcosim.footprint.Footprints`).
+the exact pose after SUMO's longitudinal move, :class:`latcosim.cosim.footprint.Footprints`).
 The traffic behind must do the same in both.
 """
 
@@ -15,8 +15,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from latcosim.footprint import CHECK_INTERVAL, Footprints
-from latcosim.sumo import Simulation, steps_every
+from latcosim.cosim.footprint import CHECK_INTERVAL, Footprints
+from latcosim.cosim.sumo import Simulation, steps_every
 
 STEP = 0.01
 LANE = 3.2
@@ -174,8 +174,8 @@ def test_an_overlap_is_one_contact_interval_with_its_peak(two_lanes):
     truck for 2 s and back: one ``collision`` interval, with the truck, over those 2 s, and
     a peak overlap of the closed form (half widths) - (lateral distance of the centres),
     (0.95 + 1.275) - (3.2 - 1.5) = 0.525 m (p is wholly beside the truck lengthwise)."""
-    from latcosim import config as configuration
-    from latcosim.surroundings import NEARBY_RADIUS, Surroundings
+    from latcosim.config import run_config as configuration
+    from latcosim.cosim.surroundings import NEARBY_RADIUS, Surroundings
 
     config = configuration.load({"road": {"net": str(two_lanes), "route": ["E"]},
                                  "platoon": {"vehicles": 1, "speed": 5.0}}, two_lanes.parent)

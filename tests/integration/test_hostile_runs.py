@@ -218,7 +218,7 @@ def test_a_resumed_sweep_leaves_a_folder_held_by_a_live_process_alone(tmp_path):
     held = tmp_path / "out" / "runs" / point
     held.mkdir(parents=True)
     (held / "stderr.txt").write_text("the other run's\n")
-    code = ("import sys, time; from latcosim import folder\n"
+    code = ("import sys, time; from latcosim.results import folder\n"
             "c = folder.claim(sys.argv[1]); print('held', flush=True); time.sleep(120)\n")
     holder = subprocess.Popen([sys.executable, "-c", code, str(held)], stdout=subprocess.PIPE,
                               text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})

@@ -16,8 +16,9 @@ from itertools import pairwise
 import numpy as np
 import pytest
 
-from latcosim import cosim, group, sumo
-from latcosim.formation import start_simulation
+from latcosim.cosim import group, sumo
+from latcosim.cosim import loop as cosim
+from latcosim.cosim.formation import start_simulation
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 

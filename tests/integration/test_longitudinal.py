@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim import config as configuration
-from latcosim import cosim
-from latcosim.formation import insert_platoon
-from latcosim.platoon import plan
-from latcosim.sumo import Simulation
+from latcosim.config import run_config as configuration
+from latcosim.cosim import loop as cosim
+from latcosim.cosim.formation import insert_platoon
+from latcosim.cosim.platoon import plan
+from latcosim.cosim.sumo import Simulation
 from tests.integration.conftest import assert_roster, ids
 
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from latcosim import cosim
+from latcosim.cosim import loop as cosim
 from tests.integration.conftest import EXPERIMENTS, assert_roster, ids, paper_config
 
 CUT_IN = "cut_ins=[{time=75.0, behind=2}]"

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import cosim
+from latcosim.cosim import loop as cosim
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 MULTI_RATE = ("simulation.step=0.1", "simulation.control_step=0.01")

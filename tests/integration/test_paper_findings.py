@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import contract, cosim
+from latcosim.cosim import loop as cosim
+from latcosim.results import contract
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 
@@ -96,7 +97,7 @@ def test_ff_followers_run_off_the_road_and_are_flagged(paper_runs):
                                               ("paper_ff_12", "ff")])
 def test_exports_follow_the_contract(paper_runs, tmp_path, name, strategy):
     """The exported folder holds exactly the columns, types, booleans and row order of
-    latcosim/contract.py (the README's table is generated from it)."""
+    latcosim/results/contract.py (the README's table is generated from it)."""
     result = paper_runs[name]
     out = result.export(tmp_path / "run")
     present = contract.conditions({strategy}, ff_followers=strategy == "ff", network_path=True,

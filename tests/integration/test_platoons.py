@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import contract, cosim
+from latcosim.cosim import loop as cosim
+from latcosim.results import contract
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 pytestmark = pytest.mark.integration

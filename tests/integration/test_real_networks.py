@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim import cosim
-from latcosim.network import read_network, route_polyline
+from latcosim.cosim import loop as cosim
+from latcosim.road.network import read_network, route_polyline
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 

@@ -1,6 +1,6 @@
 """The route horizon with real libsumo: on a small circuit driven for three laps, the route
 ahead of each platoon vehicle in SUMO stays a short moving window of its planned route
-(``latcosim.routes.keep_routes``), the whole SUMO route stays bounded (it does not grow with
+(``latcosim.cosim.routes.keep_routes``), the whole SUMO route stays bounded (it does not grow with
 the laps), no lap is restarted or skipped, and the vehicle drives the planned edges in order,
 as many as its distance driven says.
 
@@ -23,11 +23,11 @@ from itertools import pairwise
 import numpy as np
 import pytest
 
-from latcosim import config as configuration
-from latcosim import cosim
-from latcosim import group as group_module
-from latcosim.routes import ROUTE_CHECK_INTERVAL, ROUTE_HORIZON, keep_routes
-from latcosim.sumo import steps_every
+from latcosim.config import run_config as configuration
+from latcosim.cosim import group as group_module
+from latcosim.cosim import loop as cosim
+from latcosim.cosim.routes import ROUTE_CHECK_INTERVAL, ROUTE_HORIZON, keep_routes
+from latcosim.cosim.sumo import steps_every
 from tests.integration.conftest import assert_roster, ids
 
 RADIUS = 40.0

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from latcosim import cosim
+from latcosim.cosim import loop as cosim
 from tests.integration.conftest import EXPERIMENTS, assert_roster, paper_config
 
 
@@ -48,7 +48,7 @@ def test_adopted_platoon_holds_its_speed_through_the_hairpin_exit(adopted):
     them at the hairpin's end for 13 steps past the 0.3 m internal lane to the main
     straight, up to 1.56 m to the side of the pose, and braked them to 9.64 m/s; the test
     track's nodes join no roads, so latcosim matches there to the nearest lane,
-    :func:`latcosim.group.junction_map`.)"""
+    :func:`latcosim.cosim.group.junction_map`.)"""
     speeds = adopted.trajectory["speed"]
     assert speeds.min() == pytest.approx(10.0, abs=1e-9)
 

@@ -13,10 +13,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from latcosim import cosim
-from latcosim.fleet import group_configs
-from latcosim.formation import start_simulation
-from latcosim.surroundings import add_traffic
+from latcosim.cosim import loop as cosim
+from latcosim.cosim.fleet import group_configs
+from latcosim.cosim.formation import start_simulation
+from latcosim.cosim.surroundings import add_traffic
 from tests.integration.conftest import assert_roster, ids, paper_config
 
 PLATOON_ROUTE = [f"main_{i}" for i in range(1, 9)]

@@ -8,10 +8,10 @@ import sys
 import pytest
 
 import latcosim
-from controllers.gains import ControllerGains
-from latcosim import analysis
+from latcosim.controllers.gains import ControllerGains
 from latcosim.exceptions import LatcosimError
-from latcosim.vehicle import BicycleParameters
+from latcosim.theory import analysis
+from latcosim.vehicle.bicycle import BicycleParameters
 
 
 def test_import_latcosim_stays_light():

@@ -69,7 +69,7 @@ def test_a_header_only_table_of_an_incomplete_run_reads_as_empty(tmp_path):
 def test_an_empty_parquet_table_keeps_its_header(tmp_path):
     import pandas as pd
 
-    from latcosim.exports import write_parquet
+    from latcosim.results.exports import write_parquet
 
     write_parquet(iter([]), tmp_path / "trajectory.parquet", header=["t", "vehicle", "index"])
     table = pd.read_parquet(tmp_path / "trajectory.parquet")
@@ -82,8 +82,8 @@ def test_the_api_functions_stay_functions_after_every_module_is_imported():
     import importlib
     import pkgutil
 
-    for module in pkgutil.iter_modules(latcosim.__path__):
-        importlib.import_module(f"latcosim.{module.name}")
+    for module in pkgutil.walk_packages(latcosim.__path__, "latcosim."):
+        importlib.import_module(module.name)
     for name in latcosim.__all__:
         assert callable(getattr(latcosim, name)) and not isinstance(getattr(latcosim, name),
                                                                      type(latcosim)), name

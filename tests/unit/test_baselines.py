@@ -10,24 +10,24 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controllers.base import Observation
-from controllers.gains import ControllerGains
-from controllers.look_ahead import LookAheadFollower, look_ahead_offset
-from controllers.pure_pursuit import pure_pursuit_steer
-from controllers.registry import STRATEGIES, make_controller
-from controllers.stanley import stanley_steer
-from latcosim import vehicle
-from latcosim.baselines_theory import (
+from latcosim.controllers.base import Observation
+from latcosim.controllers.gains import ControllerGains
+from latcosim.controllers.look_ahead import LookAheadFollower, look_ahead_offset
+from latcosim.controllers.pure_pursuit import pure_pursuit_steer
+from latcosim.controllers.registry import STRATEGIES, make_controller
+from latcosim.controllers.stanley import stanley_steer
+from latcosim.information.channel import Information
+from latcosim.road.path import DesiredPath, wrap_angle
+from latcosim.theory.baselines import (
     analyze_baseline,
     equivalent_gains,
     follower_map,
     pure_pursuit_gain,
 )
-from latcosim.channel import Information
-from latcosim.path import DesiredPath, wrap_angle
-from latcosim.theory import closed_loop, system_norm
-from latcosim.tracking import error_rates
-from latcosim.vehicle import PSI, VY, BicycleParameters, X, Y
+from latcosim.theory.model import closed_loop, system_norm
+from latcosim.vehicle import bicycle as vehicle
+from latcosim.vehicle.bicycle import PSI, VY, BicycleParameters, X, Y
+from latcosim.vehicle.tracking import error_rates
 
 P = BicycleParameters()
 A, B, L = P.cg_to_front_axle, P.cg_to_rear_axle, P.wheelbase

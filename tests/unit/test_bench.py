@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.bench import MULTI_RATE, cases, norm_difference
+from latcosim.studies.bench import MULTI_RATE, cases, norm_difference
 
 
 def test_every_multi_rate_case_has_its_twin_before_it_and_quick_has_one():

@@ -1,4 +1,5 @@
-"""Tests of the predecessor-history buffers: latcosim.history, latcosim.v2v, latcosim.sensing.
+"""Tests of the predecessor-history buffers: latcosim.information.history, latcosim.information.v2v,
+latcosim.information.sensing.
 
 References: the ring buffer keeps the last ``capacity`` samples; V2V values are linear
 interpolations in l of what was sent (checked against np.interp); a recorded circular path
@@ -10,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.history import History
-from latcosim.sensing import RecordedPaths
-from latcosim.v2v import MessageBuffers
+from latcosim.information.history import History
+from latcosim.information.sensing import RecordedPaths
+from latcosim.information.v2v import MessageBuffers
 
 
 # -- History ---------------------------------------------------------------------------------

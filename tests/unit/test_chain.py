@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.base import Chain, leader_mask
-from controllers.gains import ControllerGains
-from controllers.registry import make_controller
-from latcosim import vehicle
-from latcosim.vehicle import PSI, BicycleParameters, X, Y
+from latcosim.controllers.base import Chain, leader_mask
+from latcosim.controllers.gains import ControllerGains
+from latcosim.controllers.registry import make_controller
+from latcosim.vehicle import bicycle as vehicle
+from latcosim.vehicle.bicycle import PSI, BicycleParameters, X, Y
 from tests.unit.test_controllers import DT, circle, observe
 
 P = BicycleParameters()

@@ -1,5 +1,5 @@
-"""Tests of the imperfect information channels (latcosim.channel) and how the controllers use
-them, without SUMO.
+"""Tests of the imperfect information channels (latcosim.information.channel) and how the
+controllers use them, without SUMO.
 
 References: losses are Bernoulli(loss) (binomial bounds) or a two-state Gilbert-Elliott chain
 with P(bad) = loss and mean bad run ``burst`` (geometric runs, the Markov-chain variance
@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from controllers.base import Observation
-from controllers.feedback_feedforward import FeedbackFeedforward
-from controllers.gains import ControllerGains, feedforward_gain
-from controllers.learn_from_predecessor import LearnFromPredecessor
-from latcosim.channel import (
+from latcosim.controllers.base import Observation
+from latcosim.controllers.feedback_feedforward import FeedbackFeedforward
+from latcosim.controllers.gains import ControllerGains, feedforward_gain
+from latcosim.controllers.learn_from_predecessor import LearnFromPredecessor
+from latcosim.information.channel import (
     Channel,
     ChannelConfig,
     Information,
@@ -29,8 +29,8 @@ from latcosim.channel import (
     Sensor,
     channel_warnings,
 )
-from latcosim.v2v import MessageBuffers
-from latcosim.vehicle import BicycleParameters
+from latcosim.information.v2v import MessageBuffers
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 DT = 0.01  # Step [s]

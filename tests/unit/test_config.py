@@ -1,4 +1,5 @@
-"""Tests of latcosim.config: typed loading, validation, overrides, paths and round trip."""
+"""Tests of latcosim.config.run_config: typed loading, validation, overrides, paths and round
+trip."""
 
 from __future__ import annotations
 
@@ -8,8 +9,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from controllers.gains import ControllerGains
-from latcosim.config import (
+from latcosim.config.run_config import (
     Config,
     PlatoonConfig,
     RoadConfig,
@@ -20,8 +20,9 @@ from latcosim.config import (
     parse_override,
     to_dict,
 )
+from latcosim.controllers.gains import ControllerGains
 from latcosim.exceptions import ConfigError, LatcosimError
-from latcosim.network import LaneChange
+from latcosim.road.network import LaneChange
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -294,7 +295,7 @@ def test_build_directly():
 def test_set_wins_over_the_path_file():
     """``road.path_file`` fills the road keys not given; ``--set`` (or the config) wins:
     the paper's path file has 4 lane changes per lap, ``--set road.lane_changes=[]`` none."""
-    from latcosim.config import load_file
+    from latcosim.config.run_config import load_file
 
     paper = Path(__file__).resolve().parents[2] / "experiments" / "paper_lfp.toml"
     assert len(load_file(paper).road.lane_changes) == 4

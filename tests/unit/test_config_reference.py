@@ -9,8 +9,9 @@ import typing
 import pytest
 import tomllib
 
-from latcosim import cli, config_reference
-from latcosim.config import Config, load
+from latcosim import cli
+from latcosim.config import reference as config_reference
+from latcosim.config.run_config import Config, load
 from latcosim.exceptions import ConfigError
 
 
@@ -85,7 +86,7 @@ def test_help_explains_every_command(capsys):
     for name, sub in commands.items():
         assert sub.description and len(sub.description) > 60, name
     text = commands["bench"].format_help()
-    from latcosim.bench import cases
+    from latcosim.studies.bench import cases
 
     for case in cases():
         assert case.name in text

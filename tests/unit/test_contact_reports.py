@@ -1,4 +1,4 @@
-"""latcosim.events.ContactIntervals: a contact SUMO reports more than once keeps its first
+"""latcosim.results.events.ContactIntervals: a contact SUMO reports more than once keeps its first
 report, and a contact seen once is an interval of zero length at that time.
 
 Reference: the detail text written out for the times and places fed.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from latcosim.events import ContactIntervals
+from latcosim.results.events import ContactIntervals
 
 
 def test_a_contact_keeps_sumos_first_report():
@@ -43,7 +43,7 @@ def test_a_contact_whose_overlap_was_never_measured_says_so():
 def test_saturated_samples_are_counted_over_the_pieces_at_or_above_one():
     """Tyre usage 0.5, 1.0 (exactly at the limit: saturated), 1.5 in a first piece and 1.9,
     0.99 in a second: 3 saturated samples in all."""
-    from latcosim.events import VehicleEvents
+    from latcosim.results.events import VehicleEvents
 
     events = VehicleEvents("v1", 3.5, 1.5, 0.1)
     assert events.saturated == 0

@@ -1,4 +1,4 @@
-"""Tests of latcosim.contract, the written results schema: it catches what it promises to
+"""Tests of latcosim.results.contract, the written results schema: it catches what it promises to
 catch (wrong columns, order, types, booleans, row order), and the README's table is the one
 generated from it."""
 
@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from latcosim import contract
+from latcosim.results import contract
 
 ROOT = Path(__file__).resolve().parents[2]
 LFP = contract.conditions({"lfp"}, speed_cap=False)
@@ -58,7 +58,7 @@ def edit(folder: Path, file: str, old: str, new: str) -> Path:
     ("summary.csv", "min_lateral_clearance,platoon", "platoon,min_lateral_clearance",
      "summary.csv: columns"),
     ("trajectory.csv", "v2v_valid,platoon", "v2v_valid,lateral_jerk,platoon",
-     "add ['lateral_jerk'] to latcosim/contract.py FILES['trajectory.csv']"),
+     "add ['lateral_jerk'] to latcosim/results/contract.py FILES['trajectory.csv']"),
     ("events.csv", ",platoon\n", "\n", "events.csv: columns"),
     ("trajectory.csv", "false,0,true,1\n0.02", "False,0,true,1\n0.02",
      "off_road should be bool, got 'False'"),
@@ -111,7 +111,8 @@ def test_the_readme_table_is_generated_from_the_contract(tmp_path):
     text = (ROOT / "README.md").read_text()
     start, end = text.index(contract.START), text.index(contract.END) + len(contract.END)
     assert text[start:end] == contract.markdown(), (
-        "README.md's results table is out of date: run python -m latcosim.contract README.md")
+        "README.md's results table is out of date: run "
+        "python -m latcosim.results.contract README.md")
     copy = tmp_path / "README.md"
     copy.write_text(text.replace("`summary.csv`", "`summaries.csv`", 1))
     assert contract.update_readme(copy) is True
@@ -122,8 +123,8 @@ def test_the_readme_table_is_generated_from_the_contract(tmp_path):
 def test_the_results_module_writes_what_the_contract_lists():
     """events.COLUMNS are the events table's columns before ``platoon``; the trajectory's
     fixed columns (group.TRAJECTORY_COLUMNS) come in the contract's order."""
-    from latcosim.events import COLUMNS
-    from latcosim.group import TRAJECTORY_COLUMNS
+    from latcosim.cosim.group import TRAJECTORY_COLUMNS
+    from latcosim.results.events import COLUMNS
 
     assert contract.columns("events.csv") == [*COLUMNS, "platoon"]
     assert contract.order("trajectory.csv", TRAJECTORY_COLUMNS) == TRAJECTORY_COLUMNS

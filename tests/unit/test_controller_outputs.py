@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.base import Observation
-from controllers.feedback_feedforward import FeedbackFeedforward
-from controllers.gains import ControllerGains
-from controllers.learn_from_predecessor import LearnFromPredecessor
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers.base import Observation
+from latcosim.controllers.feedback_feedforward import FeedbackFeedforward
+from latcosim.controllers.gains import ControllerGains
+from latcosim.controllers.learn_from_predecessor import LearnFromPredecessor
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 LAWS = {"ff": FeedbackFeedforward, "lfp": LearnFromPredecessor}

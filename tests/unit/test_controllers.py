@@ -1,6 +1,6 @@
-"""Tests of the control laws (controllers/*) without SUMO.
+"""Tests of the control laws (latcosim/controllers/*) without SUMO.
 
-The closed loop mirrors latcosim.cosim.loop step by step: project on the desired path with
+The closed loop mirrors latcosim.cosim.loop.loop step by step: project on the desired path with
 the previous arc length as hint, heading error wrapped, exact error rates (written out in
 the test), Observation,
 steer, clip, bicycle step with the speed held. The steady state on a circle is checked
@@ -16,14 +16,15 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from controllers.base import Observation, feedback, feedforward
-from controllers.feedback_feedforward import FeedbackFeedforward
-from controllers.gains import ControllerGains, feedforward_gain
-from controllers.learn_from_predecessor import LearnFromPredecessor
-from controllers.registry import STRATEGIES, make_controller
-from latcosim import kernels, vehicle
-from latcosim.path import DesiredPath, wrap_angle
-from latcosim.vehicle import PSI, VY, BicycleParameters, X, Y
+from latcosim import kernels
+from latcosim.controllers.base import Observation, feedback, feedforward
+from latcosim.controllers.feedback_feedforward import FeedbackFeedforward
+from latcosim.controllers.gains import ControllerGains, feedforward_gain
+from latcosim.controllers.learn_from_predecessor import LearnFromPredecessor
+from latcosim.controllers.registry import STRATEGIES, make_controller
+from latcosim.road.path import DesiredPath, wrap_angle
+from latcosim.vehicle import bicycle as vehicle
+from latcosim.vehicle.bicycle import PSI, VY, BicycleParameters, X, Y
 
 P = BicycleParameters()
 M, CF, CR = P.mass, P.cornering_front, P.cornering_rear
@@ -159,7 +160,7 @@ def observe(path: DesiredPath, state: np.ndarray, l_hint: np.ndarray, vx: np.nda
     track = path.project(state[:, X], state[:, Y], l_hint)
     e_heading = wrap_angle(state[:, PSI] - track.heading)
     vy, r = state[:, VY], state[:, vehicle.R]
-    # The exact rates, written out here (latcosim.tracking has its own test against plane
+    # The exact rates, written out here (latcosim.vehicle.tracking has its own test against plane
     # geometry): the closed loop does not lean on the helper it would be checking.
     kappa = track.curvature
     l_rate = (vx * np.cos(e_heading) - vy * np.sin(e_heading)) / (1.0 - kappa * track.e_lat)

@@ -12,14 +12,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.base import Observation
-from controllers.gains import ControllerGains
-from controllers.look_ahead import LookAheadFollower
-from controllers.pure_pursuit import PurePursuit
-from controllers.stanley import Stanley
-from latcosim.channel import Information, SensingConfig
-from latcosim.path import DesiredPath
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers.base import Observation
+from latcosim.controllers.gains import ControllerGains
+from latcosim.controllers.look_ahead import LookAheadFollower
+from latcosim.controllers.pure_pursuit import PurePursuit
+from latcosim.controllers.stanley import Stanley
+from latcosim.information.channel import Information, SensingConfig
+from latcosim.road.path import DesiredPath
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 PATH = DesiredPath.from_polyline(np.linspace(0.0, 400.0, 801), np.zeros(801), closed=False)

@@ -1,4 +1,4 @@
-"""The drivable desired path (latcosim.curvature), without SUMO: curvature bound, rounding
+"""The drivable desired path (latcosim.road.curvature), without SUMO: curvature bound, rounding
 inside the lane, adaptive smoothing, the report."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from latcosim.curvature import (
+from latcosim.road.curvature import (
     DEPARTURE_THRESHOLD,
     MAX_OFFSET_LANES,
     PATH_FRACTION,
@@ -16,8 +16,8 @@ from latcosim.curvature import (
     drivable_curve,
     max_curvature,
 )
-from latcosim.geometry import smooth_curve
-from latcosim.vehicle import BicycleParameters
+from latcosim.road.geometry import smooth_curve
+from latcosim.vehicle.bicycle import BicycleParameters
 
 KAPPA_MAX = max_curvature(BicycleParameters().max_steer, BicycleParameters().wheelbase)
 LANE_WIDTH = 3.2

@@ -1,5 +1,5 @@
-"""latcosim.design: option parsing, the learning-gain map against independent evaluations of
-``|1 + G(j omega)(K_LP + K_LD j omega)|`` and the speed sweep against latcosim.analysis."""
+"""latcosim.theory.design: option parsing, the learning-gain map against independent evaluations of
+``|1 + G(j omega)(K_LP + K_LD j omega)|`` and the speed sweep against latcosim.theory.analysis."""
 
 from __future__ import annotations
 
@@ -8,10 +8,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controllers.gains import ControllerGains
-from latcosim import analysis, design, theory
+from latcosim.controllers.gains import ControllerGains
 from latcosim.exceptions import LatcosimError
-from latcosim.vehicle import BicycleParameters
+from latcosim.theory import analysis, design
+from latcosim.theory import model as theory
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 TABLE_II = ControllerGains()

@@ -1,4 +1,5 @@
-"""Tests of the events table (latcosim.events) on hand-made masks and synthetic trajectories.
+"""Tests of the events table (latcosim.results.events) on hand-made masks and synthetic
+trajectories.
 
 References: runs of True found by a plain loop; lane departures where
 |e_lat| > lane_width / 2 - vehicle_width / 2 (strictly); fallbacks only after a follower's
@@ -14,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim.events import (
+from latcosim.results.events import (
     COLUMNS,
     VehicleEvents,
     counts,
@@ -273,7 +274,7 @@ def test_rows_after_leaving_are_skipped_in_pieces():
 
 
 def test_contacts_are_intervals_with_their_peak_and_sumos_word():
-    from latcosim.events import ContactIntervals
+    from latcosim.results.events import ContactIntervals
 
     log = ContactIntervals(gap=0.075)
     for k in range(10):                      # 0.00 .. 0.45 s, every 0.05 s

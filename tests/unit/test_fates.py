@@ -7,8 +7,8 @@ import math
 import pandas as pd
 import pytest
 
-from latcosim import fates
-from latcosim.results import Results
+from latcosim.cosim import fates
+from latcosim.results.tables import Results
 
 
 @pytest.mark.parametrize(("facts", "reason"), [

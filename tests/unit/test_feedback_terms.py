@@ -1,4 +1,4 @@
-"""controllers.base: the feedback law with one derivative gain zero, the feedforward gain's
+"""latcosim.controllers.base: the feedback law with one derivative gain zero, the feedforward gain's
 shape, and the gains as the kernels take them.
 
 References: ``-(k_elat e_lat + k_theta e_heading + k_elat_dot e_lat_dot + k_theta_dot
@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from controllers.base import feedback, feedforward, kernel_gains
-from controllers.gains import ControllerGains
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers.base import feedback, feedforward, kernel_gains
+from latcosim.controllers.gains import ControllerGains
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.base import Observation
-from controllers.feedback_feedforward import STRAIGHT_SIDE, FeedbackFeedforward
-from controllers.gains import ControllerGains
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers.base import Observation
+from latcosim.controllers.feedback_feedforward import STRAIGHT_SIDE, FeedbackFeedforward
+from latcosim.controllers.gains import ControllerGains
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 

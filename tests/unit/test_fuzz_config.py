@@ -16,7 +16,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from latcosim import cli
-from latcosim import config as configuration
+from latcosim.config import run_config as configuration
 from latcosim.exceptions import LatcosimError
 from tests.fuzzing import budget, override
 

@@ -1,4 +1,4 @@
-"""Tests of latcosim.geometry: smoothing of polylines into arc-length curves, projection.
+"""Tests of latcosim.road.geometry: smoothing of polylines into arc-length curves, projection.
 
 Closed forms used: a circle of radius R has curvature 1/R (sign = turning direction) and
 length 2 pi R; a clothoid has curvature linear in arc length; a kink of angle theta turns the
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
 
-from latcosim.geometry import (
+from latcosim.road.geometry import (
     drop_duplicate_points,
     polyline_length,
     project_on_windows,

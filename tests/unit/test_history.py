@@ -1,4 +1,4 @@
-"""Tests of latcosim.history beyond tests/unit/test_buffers.py: the documented in-place
+"""Tests of latcosim.information.history beyond tests/unit/test_buffers.py: the documented in-place
 clipping of sample numbers.
 
 Reference: each row's stored samples are ``max(count - capacity, 0) .. max(count - 1, 0)``
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.history import History
+from latcosim.information.history import History
 
 
 def filled(counts, capacity):

@@ -16,11 +16,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import config as configuration
-from latcosim import folder as folders
+from latcosim.config import run_config as configuration
 from latcosim.exceptions import ConfigError, LatcosimError
-from latcosim.readback import ResultsError, read_meta, read_table
-from latcosim.results import Results, strict_json
+from latcosim.results import folder as folders
+from latcosim.results.readback import ResultsError, read_meta, read_table
+from latcosim.results.tables import Results, strict_json
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "experiments" / "paper_lfp_12.toml"
@@ -98,9 +98,9 @@ def test_the_paper_config_still_loads():
 
 def test_every_number_of_the_default_config_is_range_checked():
     """A config dataclass built directly (not from TOML) rejects nan as well."""
-    from latcosim.channel import ChannelConfig
-    from latcosim.config import OutputConfig, PlatoonConfig, SimulationConfig
-    from latcosim.vehicle import BicycleParameters
+    from latcosim.config.run_config import OutputConfig, PlatoonConfig, SimulationConfig
+    from latcosim.information.channel import ChannelConfig
+    from latcosim.vehicle.bicycle import BicycleParameters
 
     for cls, name in [(PlatoonConfig, "depart"), (SimulationConfig, "max_time"),
                       (OutputConfig, "grid_spacing"), (ChannelConfig, "jitter"),
@@ -167,7 +167,7 @@ def test_bad_output_paths_are_refused_before_the_run(tmp_path, make):
 def test_a_second_claim_on_a_folder_is_refused_while_the_first_holds_it(tmp_path):
     out = tmp_path / "run"
     with folders.claim(out):
-        code = ("import sys; from latcosim import folder\n"
+        code = ("import sys; from latcosim.results import folder\n"
                 "try:\n    folder.claim(sys.argv[1])\nexcept folder.FolderError as e:\n"
                 "    print(e); sys.exit(2)\n")
         other = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True,  # noqa: PLW1510
@@ -180,7 +180,7 @@ def test_a_second_claim_on_a_folder_is_refused_while_the_first_holds_it(tmp_path
 def test_a_lock_held_by_another_process_is_seen(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
-    code = ("import sys, time; from latcosim import folder\n"
+    code = ("import sys, time; from latcosim.results import folder\n"
             "c = folder.claim(sys.argv[1]); print('held', flush=True); time.sleep(30)\n")
     holder = subprocess.Popen([sys.executable, "-c", code, str(out)], stdout=subprocess.PIPE,
                               text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -270,8 +270,8 @@ def test_an_interrupt_during_the_export_marks_the_result_incomplete(tmp_path):
     ("summary_binary", "summary.csv"),
 ])
 def test_damaged_results_are_one_line_for_plot_and_check(tmp_path, damage, needle):
-    from latcosim.check import check
-    from latcosim.plots import plot_results
+    from latcosim.results.plots import plot_results
+    from latcosim.theory.check import check
 
     out = tiny_results().export(tmp_path / "run")
     if damage == "meta_not_json":
@@ -304,7 +304,7 @@ def test_read_table_names_the_file(tmp_path):
 
 
 def test_sigterm_handler_turns_into_an_interrupt():
-    from latcosim import interrupts
+    from latcosim.cosim import interrupts
 
     interrupts.install()
     try:
@@ -320,8 +320,8 @@ def test_sigterm_handler_turns_into_an_interrupt():
 
 
 def test_a_sweep_keeps_another_sweeps_definition(tmp_path):
-    from latcosim.sweep_plan import expand, load_sweep
-    from latcosim.sweep_run import write_definition
+    from latcosim.studies.sweep_plan import expand, load_sweep
+    from latcosim.studies.sweep_run import write_definition
 
     file = tmp_path / "s.toml"
     file.write_text(f'base = "{PAPER}"\nout = "out"\n[grid]\n"platoon.vehicles" = [2, 3]\n')

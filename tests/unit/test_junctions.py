@@ -1,5 +1,5 @@
 """Tests of the junction map of a desired path and of the per-vehicle route matching
-(``latcosim.group.junction_map``, ``Group.on_route``), without SUMO.
+(``latcosim.cosim.group.junction_map``, ``Group.on_route``), without SUMO.
 
 A stand-in answers ``road_position`` with an internal lane (``:j``) inside given boxes of the
 plane and a normal edge elsewhere. The expectation is written from the path's geometry: the
@@ -14,9 +14,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from latcosim.group import JUNCTION_MARGIN, WIDE_FRACTION, Group, junction_map, node_exits
-from latcosim.path import DesiredPath
-from latcosim.sumo import RoadPosition
+from latcosim.cosim.group import JUNCTION_MARGIN, WIDE_FRACTION, Group, junction_map, node_exits
+from latcosim.cosim.sumo import RoadPosition
+from latcosim.road.path import DesiredPath
 
 
 class Junctions:

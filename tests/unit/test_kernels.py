@@ -7,14 +7,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.base import Observation
-from controllers.feedback_feedforward import FeedbackFeedforward
-from controllers.gains import ControllerGains
-from controllers.learn_from_predecessor import LearnFromPredecessor
-from latcosim import kernels, vehicle
-from latcosim.channel import ChannelConfig, Information, SensingConfig
-from latcosim.path import DesiredPath, wrap_angle
-from latcosim.tracking import error_rates
+from latcosim import kernels
+from latcosim.controllers.base import Observation
+from latcosim.controllers.feedback_feedforward import FeedbackFeedforward
+from latcosim.controllers.gains import ControllerGains
+from latcosim.controllers.learn_from_predecessor import LearnFromPredecessor
+from latcosim.information.channel import ChannelConfig, Information, SensingConfig
+from latcosim.road.path import DesiredPath, wrap_angle
+from latcosim.vehicle import bicycle as vehicle
+from latcosim.vehicle.tracking import error_rates
 from tests.unit.reference import feedback_feedforward as ref_ff
 from tests.unit.reference import learn_from_predecessor as ref_lfp
 from tests.unit.reference import path as ref_path
@@ -155,7 +156,7 @@ def test_controllers_match_numpy_in_a_closed_loop(strategy, output, information,
 def test_recorded_path_search_from_the_pointer_finds_the_full_searchs_segment():
     """The O(1) search (a few segments from the pointer) and the scan of the whole window
     give the same closest points on noisy recorded paths."""
-    from latcosim.sensing import RecordedPaths
+    from latcosim.information.sensing import RecordedPaths
 
     rng = np.random.default_rng(2)
     rows = 5

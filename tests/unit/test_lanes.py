@@ -10,19 +10,19 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from latcosim import config as configuration
 from latcosim.cli import _quick_config
-from latcosim.config import PlatoonConfig, sumo_home
+from latcosim.config import run_config as configuration
+from latcosim.config.run_config import PlatoonConfig, sumo_home
 from latcosim.exceptions import ConfigError, LatcosimError, NetworkError
-from latcosim.lanes import (
+from latcosim.road.lanes import (
     EDGE_MARGIN,
     LANE_CHANGE_MINIMUM,
     LANE_CHANGE_TIME,
     change_length,
     plan_lanes,
 )
-from latcosim.network import read_network, route_polyline
-from latcosim.route_sources import route_between, route_from_file
+from latcosim.road.network import read_network, route_polyline
+from latcosim.road.route_sources import route_between, route_from_file
 
 GAME = sumo_home() / "tools" / "game"
 RACE = ["172927073#0", "172927073#1", "172927073#2", "172927073#3", "172927073#4",
@@ -221,7 +221,7 @@ def test_path_figure_marks_the_lane_changes():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from latcosim.plots import _draw_lane_changes
+    from latcosim.results.plots import _draw_lane_changes
 
     change = {"x_start": 1.0, "y_start": 2.0, "x_end": 80.0, "y_end": 5.2, "from_lane": 1,
               "to_lane": 0, "compressed": True}

@@ -1,5 +1,5 @@
-"""controllers.base.leader_mask and Chain for masks given as 0/1 numbers, and the error for a
-chain whose first vehicle leads nothing.
+"""latcosim.controllers.base.leader_mask and Chain for masks given as 0/1 numbers, and the error for
+a chain whose first vehicle leads nothing.
 
 Reference: the followers and predecessors read off the mask by hand.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.base import Chain, leader_mask
+from latcosim.controllers.base import Chain, leader_mask
 
 
 def test_a_mask_of_zeros_and_ones_is_a_bool_mask():

@@ -1,5 +1,5 @@
-"""latcosim.linear_platoon.simulate (vehicle after vehicle) against one monolithic state space
-of the whole platoon solved in one go, and against the steady states of the static equations.
+"""latcosim.theory.linear_platoon.simulate (vehicle after vehicle) against one monolithic state
+space of the whole platoon solved in one go, and against the steady states of the static equations.
 """
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from scipy.signal import lsim
 
-from controllers.gains import ControllerGains
-from latcosim import linear_platoon, theory
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers.gains import ControllerGains
+from latcosim.theory import linear_platoon
+from latcosim.theory import model as theory
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 TABLE_II = ControllerGains()

@@ -14,9 +14,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controllers.gains import ControllerGains
-from controllers.look_ahead import LookAheadFollower
-from latcosim.channel import Information
+from latcosim.controllers.gains import ControllerGains
+from latcosim.controllers.look_ahead import LookAheadFollower
+from latcosim.information.channel import Information
 from tests.unit.test_controllers_relink import PATH, P, observation, offset
 
 

@@ -1,4 +1,4 @@
-"""Tests of latcosim.metrics: L2 norms over arc length, the arc-length grid, the verdict.
+"""Tests of latcosim.results.metrics: L2 norms over arc length, the arc-length grid, the verdict.
 
 Closed forms: integral of sin^2 over a period 2 pi is pi, of sin^2(k l) over 0..2 pi also pi;
 of a constant c over a length L is c^2 L; of (a l) over 0..L is a^2 L^3 / 3.
@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim.metrics import (
+from latcosim.results.metrics import (
     GRID_COLUMNS,
     Norms,
     l2_norm,
@@ -146,7 +146,7 @@ def test_grid_sampler_in_pieces_equals_the_whole_log_interpolation():
     """A log with stand-stills, a backward step and NaN after the vehicle left, fed in
     pieces of 1, 7 and 64 samples: the same grid values as the whole-log interpolation, and
     the streamed norms equal the whole-grid norms."""
-    from latcosim.metrics import GridSampler, Norms
+    from latcosim.results.metrics import GridSampler, Norms
 
     rng = np.random.default_rng(5)
     l = np.cumsum(np.abs(rng.normal(0.08, 0.05, 900))) - 5.0
@@ -238,7 +238,7 @@ def test_string_stable_per_platoon_with_its_own_first_vehicle():
     summary = pd.DataFrame({
         "vehicle": ["p1.v1", "p1.v2", "p2.v2", "p2.v3"], "index": [1, 2, 2, 3],
         "l2_e_lat": [1.0, 0.5, 3.0, 2.0], "l2_e": [1.0, 0.6, 3.0, 2.5], "platoon": [1, 1, 2, 2]})
-    from latcosim.metrics import with_ratios
+    from latcosim.results.metrics import with_ratios
 
     summary = with_ratios(summary)
     assert np.isnan(summary["ratio_e_lat"].iloc[2])  # p2.v2 opens its platoon
@@ -252,7 +252,7 @@ def test_grid_sampler_piece_without_new_samples_emits_nothing_and_goes_on():
     """A piece whose samples are all behind (a step back) or NaN (left) reaches no new grid
     point: it returns none, and the next pieces continue the interpolation; grid points
     before the first sample are NaN."""
-    from latcosim.metrics import GridSampler
+    from latcosim.results.metrics import GridSampler
 
     grid = np.arange(0.0, 10.0 + 1e-9, 1.0)
     sampler = GridSampler(grid, names=("e_lat",))

@@ -1,4 +1,4 @@
-"""latcosim.metrics: the labels of the per-vehicle summary (vehicle, index, platoon) and a
+"""latcosim.results.metrics: the labels of the per-vehicle summary (vehicle, index, platoon) and a
 streamed log whose first pieces hold no sample yet.
 
 Closed forms as in tests/unit/test_metrics.py: e_lat = A sin l and e_heading = B cos l on
@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim.metrics import GridSampler, summarise
+from latcosim.results.metrics import GridSampler, summarise
 
 
 def grid_errors(rows):

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.config import SimulationConfig, load
-from latcosim.cosim import substep_speeds
+from latcosim.config.run_config import SimulationConfig, load
+from latcosim.cosim.loop import substep_speeds
+from latcosim.cosim.sumo import steps_every
 from latcosim.exceptions import ConfigError
-from latcosim.sumo import steps_every
 from tests.unit.test_config import minimal
 
 

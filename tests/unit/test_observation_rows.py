@@ -1,4 +1,4 @@
-"""controllers.base.Observation and its packed rows (the kernels' layout, rows
+"""latcosim.controllers.base.Observation and its packed rows (the kernels' layout, rows
 ``latcosim.kernels.OBS_*``), both ways.
 
 Reference: the layout written out as a table of field name -> row number (the order of
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import Observation
+from latcosim.controllers.base import Observation
 
 ROW_OF = {"x": 0, "y": 1, "psi": 2, "vx": 3, "vy": 4, "r": 5, "l": 6, "e_lat": 7,
           "e_heading": 8, "e_lat_rate": 9, "e_heading_rate": 10, "l_rate": 11,

@@ -1,4 +1,4 @@
-"""Tests of latcosim.path: the desired path, its lookup over laps and windowed projection.
+"""Tests of latcosim.road.path: the desired path, its lookup over laps and windowed projection.
 
 Closed forms: on a counter-clockwise circle of radius R the tangent at polar angle phi is
 phi + pi/2, the arc length is R phi, and a point at radius R - d is d to the left (left of a
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.path import DesiredPath, wrap_angle
+from latcosim.road.path import DesiredPath, wrap_angle
 
 
 def circle_path(radius: float, vertex_spacing: float = 0.5, clockwise: bool = False,

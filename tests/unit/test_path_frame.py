@@ -1,4 +1,4 @@
-"""latcosim.path: the path table of a path built from a network (with its lane offset), and
+"""latcosim.road.path: the path table of a path built from a network (with its lane offset), and
 a polyline file of whole metres read as coordinates in metres.
 
 References: the offsets and points written out by hand.
@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim.path import DesiredPath, read_polyline
+from latcosim.road.path import DesiredPath, read_polyline
 
 
 def test_a_path_from_a_network_writes_its_lane_offset_as_the_last_column():

@@ -1,4 +1,4 @@
-"""latcosim.path.DesiredPath.at for a scalar and a 2-D array of arc lengths, and what a path
+"""latcosim.road.path.DesiredPath.at for a scalar and a 2-D array of arc lengths, and what a path
 not built from a network assumes.
 
 References: a straight along X (x = l, heading 0, curvature 0) and a circle of R 40 m
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.path import DesiredPath
+from latcosim.road.path import DesiredPath
 
 R = 40.0
 

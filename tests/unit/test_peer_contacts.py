@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from latcosim.config import Config
-from latcosim.surroundings import NEARBY_RADIUS, Surroundings
-from latcosim.vehicle import sumo_angle
+from latcosim.config.run_config import Config
+from latcosim.cosim.surroundings import NEARBY_RADIUS, Surroundings
+from latcosim.vehicle.bicycle import sumo_angle
 
 
 class NearbySim:
-    """What :meth:`latcosim.sumo.Simulation.nearby` reports for given bodies."""
+    """What :meth:`latcosim.cosim.sumo.Simulation.nearby` reports for given bodies."""
 
     def __init__(self, ids, bodies):
         self.ids, self.bodies = ids, bodies

@@ -1,4 +1,4 @@
-"""Tests of latcosim.plots on a synthetic results folder (no SUMO)."""
+"""Tests of latcosim.results.plots on a synthetic results folder (no SUMO)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from latcosim.exceptions import LatcosimError
-from latcosim.plots import plot_results
+from latcosim.results.plots import plot_results
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 FIGURES = ("paths.png", "lateral_error.png", "heading_error.png", "l2_norms.png")
@@ -174,7 +174,7 @@ def test_plot_results_other_formats(tmp_path: Path, file_format: str, magic: byt
 @pytest.mark.parametrize(("growth", "strategy", "vehicle"), [(1.4, "ff", 3), (0.7, "lfp", 1)])
 @pytest.mark.parametrize("amplitude", [1.0, 0.01])
 def test_zoom_follows_the_largest_error_sized_to_it(growth, strategy, vehicle, amplitude):
-    from latcosim.plots import ZOOM_MARGIN, _zoom_targets
+    from latcosim.results.plots import ZOOM_MARGIN, _zoom_targets
 
     l = np.linspace(0.0, 300.0, 3001)
     rows = []
@@ -195,7 +195,7 @@ def test_zoom_follows_the_largest_error_sized_to_it(growth, strategy, vehicle, a
 
 
 def test_styles_stay_distinct_for_many_vehicles() -> None:
-    from latcosim.plots import _styles
+    from latcosim.results.plots import _styles
 
     styles = _styles(np.arange(1, 41))
     pairs = {(s["color"], s["linestyle"]) for s in styles.values()}
@@ -206,7 +206,7 @@ def test_styles_stay_distinct_for_many_vehicles() -> None:
 
 
 def test_titles_name_the_output_in_full() -> None:
-    from latcosim.plots import _title
+    from latcosim.results.plots import _title
 
     meta = {"string_stable": {"e_lat": True, "e": False}}
     assert "y = e = (e_lat, e_heading): not string stable" in _title("x", meta, "e")
@@ -220,7 +220,7 @@ def test_a_lost_member_gets_a_hatched_bar_and_a_marked_line_end() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from latcosim.plots import _hatch_missing, _mark_line_ends, _verdict
+    from latcosim.results.plots import _hatch_missing, _mark_line_ends, _verdict
 
     meta = {"members": {
         "v1": {"fate": "finished", "index": 1, "platoon": 1, "t": 9.0, "l": 90.0},

@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from latcosim.exceptions import LatcosimError
-from latcosim.geometry import crosses_itself
-from latcosim.path import DesiredPath, read_polyline
+from latcosim.road.geometry import crosses_itself
+from latcosim.road.path import DesiredPath, read_polyline
 
 T = np.linspace(0.0, 2.0 * np.pi, 240, endpoint=False) + 0.013
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from latcosim import kernels
-from latcosim.rectangles import body_centre, overlap_depth, reach
+from latcosim.vehicle.rectangles import body_centre, overlap_depth, reach
 
 
 @pytest.mark.parametrize("dx, dy", [(0.0, 0.0), (1.0, 0.5), (-3.9, 0.3), (2.0, -1.9),

@@ -1,4 +1,4 @@
-"""Tests of latcosim.routes: the moving route horizon a platoon vehicle carries in SUMO.
+"""Tests of latcosim.cosim.routes: the moving route horizon a platoon vehicle carries in SUMO.
 
 No SUMO: a stand-in records what ``keep_routes`` reads and writes and plays SUMO's part the
 way libsumo 1.28 does it (seen in ``tests/integration/test_route_horizon.py``): ``setRoute``
@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.platoon import Platoon
-from latcosim.routes import ROUTE_HORIZON, keep_routes
+from latcosim.cosim.platoon import Platoon
+from latcosim.cosim.routes import ROUTE_HORIZON, keep_routes
 
 LAP = ("a", "b", "c", "d", "e")
 LAPS = 4

@@ -1,4 +1,4 @@
-"""The curvature speed cap (latcosim.speed_cap), without SUMO: the lateral-acceleration
+"""The curvature speed cap (latcosim.cosim.speed_cap), without SUMO: the lateral-acceleration
 bound, the preview deceleration, and what is sent to SUMO."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from latcosim import kernels
-from latcosim.speed_cap import CHANGE, SpeedCap, cap_profile
+from latcosim.cosim.speed_cap import CHANGE, SpeedCap, cap_profile
 
 A_LAT, DECEL, H = 2.5, 2.0, 0.2
 
@@ -46,7 +46,7 @@ def test_closed_path_previews_the_next_lap():
 
 
 class FakeSim:
-    """Records setMaxSpeed calls (what latcosim.sumo.Simulation would send to SUMO)."""
+    """Records setMaxSpeed calls (what latcosim.cosim.sumo.Simulation would send to SUMO)."""
 
     def __init__(self, own):
         self.own, self.calls = dict(own), []

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.config import SimulationConfig
-from latcosim.stall import StallWatch
+from latcosim.config.run_config import SimulationConfig
+from latcosim.cosim.stall import StallWatch
 
 
 def test_frontmost_member_standing_long_enough_is_reported_once():

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from latcosim.recorder import Recorder, block_steps
-from latcosim.results import LazyTable, write_csv
-from latcosim.store import VehicleStore
+from latcosim.results.recorder import Recorder, block_steps
+from latcosim.results.store import VehicleStore
+from latcosim.results.tables import LazyTable, write_csv
 
 
 def record(recorder: Recorder, steps: int, seed: int = 3):
@@ -104,7 +104,8 @@ def test_packed_columns_record_what_the_same_columns_recorded_one_by_one():
 def test_the_recorded_rows_are_the_observations_first_rows_in_order():
     """``group.RECORDED_ROWS`` names rows 0-8 of the packed observation (``heading`` is
     ``OBS_PSI``, ``speed`` is ``OBS_VX``): the lateral step records ``rows[:9]`` so."""
-    from latcosim import group, kernels
+    from latcosim import kernels
+    from latcosim.cosim import group
 
     named = {"heading": "PSI", "speed": "VX"}
     assert [getattr(kernels, f"OBS_{named.get(n, n.upper())}")

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from latcosim.config import resolve_path, sumo_home
+from latcosim.config.run_config import resolve_path, sumo_home
 
 
 def test_sumo_home_skips_a_folder_without_tools(tmp_path, monkeypatch):

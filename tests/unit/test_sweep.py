@@ -1,4 +1,5 @@
-"""Tests of latcosim.sweep_plan (no SUMO): sweep files, expansion, identities, validation."""
+"""Tests of latcosim.studies.sweep_plan (no SUMO): sweep files, expansion, identities,
+validation."""
 
 from __future__ import annotations
 
@@ -9,11 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import config as configuration
-from latcosim.config import parse_override
+from latcosim.config import run_config as configuration
+from latcosim.config.run_config import parse_override
 from latcosim.exceptions import LatcosimError
-from latcosim.sweep_plan import config_hash, expand, load_sweep, render, toml_literal
-from latcosim.sweep_run import _verdict, summary_table
+from latcosim.studies.sweep_plan import config_hash, expand, load_sweep, render, toml_literal
+from latcosim.studies.sweep_run import _verdict, summary_table
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "experiments" / "paper_lfp.toml"
@@ -271,7 +272,7 @@ def synthetic_sweep(folder: Path, keys: list[str]) -> Path:
 
 
 def test_verdict_cells_aggregate_seeds_and_mark_failures(tmp_path):
-    from latcosim.sweep_plots import aggregate, per_point
+    from latcosim.studies.sweep_plots import aggregate, per_point
 
     summary = pd.read_csv(synthetic_sweep(tmp_path, []) / "sweep_summary.csv")
     keys = ["platoon.speed", "controller.k_lp"]
@@ -287,7 +288,7 @@ def test_verdict_cells_aggregate_seeds_and_mark_failures(tmp_path):
 @pytest.mark.parametrize("keys, count", [(["platoon.speed", "controller.k_lp"], 2),
                                          (["platoon.speed"], 2), ([], 2)])
 def test_plot_of_a_sweep_folder_writes_one_figure_per_output(tmp_path, keys, count):
-    from latcosim.sweep_plots import plot_sweep
+    from latcosim.studies.sweep_plots import plot_sweep
 
     written = plot_sweep(synthetic_sweep(tmp_path, keys))
     assert [p.name for p in written] == ["verdict_e_lat.png", "verdict_e.png"][:count]

@@ -1,5 +1,5 @@
-"""The frequency-domain theory (latcosim.theory, latcosim.analysis) against closed forms and
-independent computations.
+"""The frequency-domain theory (latcosim.theory.model, latcosim.theory.analysis) against closed
+forms and independent computations.
 
 The independent route never uses the package's state-space matrices: it works with the
 plant's second-order form ``P(s) = vx^2 M s^2 + vx (C + B K_D) s + L + B K_P`` (arc length,
@@ -14,9 +14,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controllers.gains import ControllerGains, feedforward_gain
-from latcosim import analysis, theory
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers.gains import ControllerGains, feedforward_gain
+from latcosim.theory import analysis
+from latcosim.theory import model as theory
+from latcosim.vehicle.bicycle import BicycleParameters
 
 P = BicycleParameters()
 TABLE_II = ControllerGains()

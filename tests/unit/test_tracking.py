@@ -1,4 +1,4 @@
-"""Tests of latcosim.tracking: the error rates of a rigid body against a curve.
+"""Tests of latcosim.vehicle.tracking: the error rates of a rigid body against a curve.
 
 Reference: a body moving in the plane with body velocities (vx, vy) and yaw rate r against a
 circle of radius R about the origin, driven counter-clockwise (curvature 1/R) or clockwise
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.tracking import ErrorRates, error_rates
+from latcosim.vehicle.tracking import ErrorRates, error_rates
 
 
 def pose_at(t, x0, y0, psi0, vx, vy, r):

@@ -11,13 +11,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from latcosim import config as configuration
-from latcosim import vehicle
-from latcosim.events import VehicleEvents
+from latcosim.config import run_config as configuration
 from latcosim.exceptions import ConfigError
-from latcosim.tyres import GRAVITY, fiala_force, sliding_slip, usage
-from latcosim.vehicle import PSI, VY, BicycleParameters, X, Y
-from latcosim.vehicle_presets import PRESETS
+from latcosim.results.events import VehicleEvents
+from latcosim.vehicle import bicycle as vehicle
+from latcosim.vehicle.bicycle import PSI, VY, BicycleParameters, X, Y
+from latcosim.vehicle.presets import PRESETS
+from latcosim.vehicle.tyres import GRAVITY, fiala_force, sliding_slip, usage
 
 P = BicycleParameters()
 C, LOAD, MU = 80000.0, 4000.0, 0.9

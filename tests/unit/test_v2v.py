@@ -1,5 +1,5 @@
-"""Tests of latcosim.v2v beyond tests/unit/test_buffers.py: the edges of the message search
-window and repeated re-linking.
+"""Tests of latcosim.information.v2v beyond tests/unit/test_buffers.py: the edges of the message
+search window and repeated re-linking.
 
 Reference: np.interp over the messages sent (every one kept: they are farther apart than
 ``min_spacing``), valid only between the first and the last.
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.v2v import MessageBuffers
+from latcosim.information.v2v import MessageBuffers
 
 
 def sent_on_a_grid(rows: int, count: int, step: float = 0.1):

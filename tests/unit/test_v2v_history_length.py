@@ -1,4 +1,4 @@
-"""latcosim.v2v keeps the messages of the last ``history_length`` metres.
+"""latcosim.information.v2v keeps the messages of the last ``history_length`` metres.
 
 Reference: messages 0.25 m apart (exact in binary); a follower history_length - 0.1 m behind
 its sender needs the message history_length behind the newest: np.interp of what was sent.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.v2v import MessageBuffers
+from latcosim.information.v2v import MessageBuffers
 
 
 @pytest.mark.parametrize("history_length", [16.0, 15.75, 8.0])

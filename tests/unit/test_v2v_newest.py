@@ -1,5 +1,5 @@
 """A V2V query exactly at a stored message's arc length is valid (the documented interval
-``l0 <= l <= l1`` is closed), the newest message included: latcosim.v2v (the kernel
+``l0 <= l <= l1`` is closed), the newest message included: latcosim.information.v2v (the kernel
 ``receive_messages``) and the numpy reference it replaced.
 
 Expected values: the message sent at that arc length (``u = 10 l``, exact in binary for the
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.v2v import MessageBuffers
+from latcosim.information.v2v import MessageBuffers
 from tests.unit.reference.v2v import MessageBuffers as ReferenceBuffers
 
 IMPLEMENTATIONS = [MessageBuffers, ReferenceBuffers]

@@ -1,4 +1,5 @@
-"""latcosim.v2v: the size of the message ring and where a relocated row's search restarts.
+"""latcosim.information.v2v: the size of the message ring and where a relocated row's search
+restarts.
 
 References: the number of messages ``history_length`` metres hold at ``min_spacing`` (plain
 arithmetic), and the arc lengths of the messages sent (a plain loop over them).
@@ -9,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcosim.v2v import MessageBuffers
+from latcosim.information.v2v import MessageBuffers
 
 
 @pytest.mark.parametrize("history_length, min_spacing", [

@@ -1,4 +1,4 @@
-"""Tests of latcosim.vehicle: the planar dynamic bicycle model with linear tyres.
+"""Tests of latcosim.vehicle.bicycle: the planar dynamic bicycle model with linear tyres.
 
 Closed forms (derived for this model, front force ``Cf cos(delta) alpha_f``): in steady
 cornering with yaw rate r and R := vx / r, the rear axle balances ``Fr = m vx r a / L`` and
@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from latcosim import vehicle
-from latcosim.vehicle import PSI, VY, BicycleParameters, R, X, Y
+from latcosim.vehicle import bicycle as vehicle
+from latcosim.vehicle.bicycle import PSI, VY, BicycleParameters, R, X, Y
 
 P = BicycleParameters()
 M, IZ = P.mass, P.yaw_inertia

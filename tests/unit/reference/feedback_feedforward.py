@@ -4,9 +4,9 @@ The leader tracks the desired path: ``u_1 = -K_P e_1 - K_D e_1_dot + k_ff kappa_
 Each follower records the path its predecessor actually travelled (sensed poses) and tracks
 that reference path: ``u_i = -K_P e_i^ref - K_D e_i^ref_dot + k_ff d theta_ref / ds``, where
 ``theta_ref`` is the predecessor's recorded yaw. Followers never read the desired path.
-The sensed poses carry the sensor's noise (:mod:`latcosim.channel`); while the predecessor is
-not visible (out of range, or hidden behind another vehicle) nothing is recorded and the
-follower keeps tracking the path recorded so far, extended straight past its end
+The sensed poses carry the sensor's noise (:mod:`latcosim.information.channel`); while the
+predecessor is not visible (out of range, or hidden behind another vehicle) nothing is recorded and
+the follower keeps tracking the path recorded so far, extended straight past its end
 (``sensing_valid = False``).
 """
 
@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import feedback_feedforward as product_ff
-from controllers.base import Chain, Command, Observation, feedback, feedforward
-from controllers.gains import ControllerGains
-from latcosim.channel import Information, Sensor
-from latcosim.tracking import error_rates
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers import feedback_feedforward as product_ff
+from latcosim.controllers.base import Chain, Command, Observation, feedback, feedforward
+from latcosim.controllers.gains import ControllerGains
+from latcosim.information.channel import Information, Sensor
+from latcosim.vehicle.bicycle import BicycleParameters
+from latcosim.vehicle.tracking import error_rates
 from tests.unit.reference.sensing import RecordedPaths
 
 

@@ -1,9 +1,9 @@
 """Fixed-size ring buffers of samples, one row per receiving vehicle (vectorised).
 
 Both information channels keep a short history of what a predecessor did: onboard sensing
-keeps its travelled path (:mod:`latcosim.sensing`), V2V keeps its messages
-(:mod:`latcosim.v2v`). Samples are counted from 0 per row; sample ``k`` of a row lives in
-slot ``k % capacity``. All channels share one array, so a lookup of every channel at a set
+keeps its travelled path (:mod:`latcosim.information.sensing`), V2V keeps its messages
+(:mod:`latcosim.information.v2v`). Samples are counted from 0 per row; sample ``k`` of a row lives
+in slot ``k % capacity``. All channels share one array, so a lookup of every channel at a set
 of samples is one indexing operation; a slot holds every row, so that the usual append (every
 row, all rows equally long) writes one contiguous block.
 """

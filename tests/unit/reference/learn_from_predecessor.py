@@ -6,17 +6,17 @@ learned term ``u_l,1 = k_ff kappa_des`` for the leader and, for followers,
 arc length ``l`` from the messages its predecessor sent. ``y = e_lat`` or ``y = e`` and
 ``y' = dy/dl`` is the arc-length derivative. Where no message covers ``l`` yet, the follower
 falls back to ``u_l = k_ff kappa_des`` and logs ``v2v_valid = False``. Messages go through
-the V2V channel (delay, loss, rate: :mod:`latcosim.channel`).
+the V2V channel (delay, loss, rate: :mod:`latcosim.information.channel`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import Chain, Command, Observation, feedback, feedforward
-from controllers.gains import ControllerGains
-from latcosim.channel import Channel, Information
-from latcosim.vehicle import BicycleParameters
+from latcosim.controllers.base import Chain, Command, Observation, feedback, feedforward
+from latcosim.controllers.gains import ControllerGains
+from latcosim.information.channel import Channel, Information
+from latcosim.vehicle.bicycle import BicycleParameters
 from tests.unit.reference.v2v import MessageBuffers
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from latcosim.exceptions import LatcosimError
-from latcosim.geometry import (
+from latcosim.road.geometry import (
     Curve,
     crosses_itself,
     polyline_length,
@@ -92,12 +92,12 @@ class DesiredPath:
         """Width [m] of the lanes the path runs on (set from the network when built from it)."""
         self.lane_offset: np.ndarray | None = None
         """Offset [m] of each sample from the drawn lane centre, left positive (set when the
-        path is built from a network: :func:`latcosim.cosim.build_path`)."""
+        path is built from a network: :func:`latcosim.cosim.loop.build_path`)."""
         self.report = None
-        """The :class:`latcosim.curvature.PathReport` of a path built from a network."""
+        """The :class:`latcosim.road.curvature.PathReport` of a path built from a network."""
         self.lane_changes: list[dict] = []
         """The lane changes of the path (set when built from a route; see
-        :func:`latcosim.cosim.build_path`)."""
+        :func:`latcosim.cosim.loop.build_path`)."""
         self.spacing = float(curve.l[1] - curve.l[0])
         n = len(curve.l)
         self.length = n * self.spacing if closed else float(curve.l[-1])
@@ -144,7 +144,7 @@ class DesiredPath:
     def from_polyline(cls, x, y, closed: bool, spacing: float = 0.2,
                       smoothing_length: float = 1.0, **kwargs) -> DesiredPath:
         """Smooth a raw polyline (e.g. SUMO lane shapes) into a desired path
-        (``smoothing_length`` [m]: see :func:`latcosim.geometry.smooth_curve`)."""
+        (``smoothing_length`` [m]: see :func:`latcosim.road.geometry.smooth_curve`)."""
         curve = smooth_curve(x, y, closed=closed, spacing=spacing,
                              smoothing_length=smoothing_length)
         return cls(curve, closed, **kwargs)

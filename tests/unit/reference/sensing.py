@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from latcosim import sensing as product_sensing
-from latcosim.geometry import project_on_windows
-from latcosim.path import wrap_angle
+from latcosim.information import sensing as product_sensing
+from latcosim.road.geometry import project_on_windows
+from latcosim.road.path import wrap_angle
 from tests.unit.reference.history import History
 
 

@@ -1,14 +1,14 @@
-"""The paper's bicycle step as numpy code (latcosim.vehicle.step before the compiled kernels,
-05efa48): classical RK4 written out on the rows of the state. The reference of
+"""The paper's bicycle step as numpy code (latcosim.vehicle.bicycle.step before the compiled
+kernels, 05efa48): classical RK4 written out on the rows of the state. The reference of
 ``tests/unit/test_kernels.py`` for ``kernels.bicycle_step``; the parts the kernels did not
-replace (parameters, sub-step count, the kinematic blend, poses) are latcosim.vehicle's own.
+replace (parameters, sub-step count, the kinematic blend, poses) are latcosim.vehicle.bicycle's own.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from latcosim.vehicle import (  # noqa: F401 (front_bumper, sumo_angle: used by the tests)
+from latcosim.vehicle.bicycle import (  # noqa: F401 (front_bumper, sumo_angle: used by the tests)
     FULL_DYNAMIC_SPEED,
     MIN_DYNAMIC_SPEED,
     PSI,

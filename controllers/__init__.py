@@ -1,1 +1,0 @@
-"""Lateral control laws, independent of SUMO."""
