@@ -199,7 +199,7 @@ def problems(folder: Path, present: set[str]) -> list[str]:
             if bad.any():
                 out.append(f"{file}: {name} should be {kind}, got {values[bad].iloc[0]!r} "
                            f"(row {int(np.flatnonzero(bad)[0]) + 2})")
-        out += _row_order(file, pd.read_csv(folder / file))
+        out += _row_order(file, pd.read_csv(folder / file, low_memory=False))
     meta = json.loads((folder / "meta.json").read_text())
     missing = [k for k in META_KEYS if k not in meta]
     if missing:
