@@ -112,8 +112,8 @@ def test_lfp_steer_is_feedback_plus_the_learned_term(width, gains, k_ff):
 def test_lfp_interpolates_between_two_messages_and_a_standing_sender_sends_zero_slope():
     obs = _obs(**OBS)
     obs[K.OBS_L, 1] = 20.25              # between the messages at 20 and 21 m
-    obs[K.OBS_L_RATE, 1] = 1e-7          # sender 1 stands still: y' = 0, not rate / 1e-7
-    obs[K.OBS_L_RATE, 0] = -1e-6         # |l'| not above 1e-6 either
+    obs[K.OBS_L_RATE, 0] = -1e-6         # sender 0 stands still (|l'| not above 1e-6): y' = 0
+    obs[K.OBS_L_RATE, 1] = 0.5           # sender 1 crawls: y' = 0.4 / 0.5
     values, count, pointer, messages = _buffers(1)
     out, valid = np.zeros((2, 3)), np.zeros(3, bool)
     outgoing = np.zeros((2, 4))
@@ -124,7 +124,7 @@ def test_lfp_interpolates_between_two_messages_and_a_standing_sender_sends_zero_
     learned = m[3] + GAINS1[4] * m[1] + GAINS1[5] * m[2]
     assert out[1, 1] == pytest.approx(learned, rel=1e-14)
     assert pointer[0] == 2
-    assert outgoing[:, 2].tolist() == [0.0, 0.0]
+    assert outgoing[:, 2].tolist() == [0.0, pytest.approx(0.8, rel=1e-14)]
     assert outgoing[1, 3] == pytest.approx(learned, rel=1e-14)
     assert outgoing[0, 3] == pytest.approx(2.5 * OBS["curvature"][0], rel=1e-14)
 

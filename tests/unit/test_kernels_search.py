@@ -269,3 +269,23 @@ def test_the_walk_from_the_pointer_finds_the_brute_force_closest_segment():
                 assert np.sign(out[1, row]) == np.sign(offset[row])
             assert out[0, row] == pytest.approx(a[j, 3] + f[j] * (b[j, 3] - a[j, 3]),
                                                 abs=1e-12)
+
+
+def test_record_poses_keeps_a_move_of_exactly_the_spacing():
+    """Rows: moved exactly 0.5 m (kept), 0.25 m (not), empty (kept at s = 0), hidden (not).
+    Kept poses get ``s`` = the last one's plus the distance moved."""
+    capacity = 8
+    values = np.zeros((capacity, 4, 4))
+    count = np.array([3, 3, 0, 3], np.int64)
+    newest = np.array([[1.0, 2.0, 0.1, 7.0]] * 4)
+    newest[2] = (50.0, 50.0, 0.0, 99.0)         # an empty row: whatever its newest
+    x, y = np.array([1.0, 1.25, 4.0, 3.0]), np.array([2.5, 2.0, 5.0, 2.0])
+    psi = np.array([0.3, 0.2, -0.1, 0.0])
+    fewest, most = K.record_poses(values, count, newest, x, y, psi,
+                                  np.array([True, True, True, False]), 0.5)
+    assert count.tolist() == [4, 3, 1, 3] and (fewest, most) == (1, 4)
+    assert values[3, 0].tolist() == [1.0, 2.5, 0.3, 7.5]
+    assert values[0, 2].tolist() == [4.0, 5.0, -0.1, 0.0]
+    assert values[3, 1].tolist() == [0.0] * 4 and values[3, 3].tolist() == [0.0] * 4
+    assert newest[0].tolist() == [1.0, 2.5, 0.3, 7.5]
+    assert newest[1].tolist() == [1.0, 2.0, 0.1, 7.0]

@@ -77,6 +77,7 @@ def test_a_straight_line_step_moves_vx_dt_along_the_heading():
                              psi, np.zeros(4), np.zeros(4)))
     for substeps in (1, 3):
         got = _step(state, np.zeros(4), np.zeros(4), vx, substeps, 0.05)
+        assert got.shape == (4, 5)
         np.testing.assert_allclose(got[:, 0], state[:, 0] + vx * 0.05 * np.cos(psi), rtol=0,
                                    atol=1e-12)
         np.testing.assert_allclose(got[:, 1], state[:, 1] + vx * 0.05 * np.sin(psi), rtol=0,
@@ -228,3 +229,16 @@ def test_advance_checks_each_on_its_own_limit():
     # |r| vx above 30 m/s^2 after the step (r from 2.0 at 20 m/s), below from r = 1.2.
     assert _advance([[0.0, 0.0, 0.0, 0.0, 2.0]], [0.0], [0.0], [0.0], [0.0], [20.0])[0] is False
     assert _advance([[0.0, 0.0, 0.0, 0.0, 1.2]], [0.0], [0.0], [0.0], [0.0], [20.0])[0] is True
+
+
+def test_poses_are_the_front_bumpers_and_sumos_compass_angles():
+    # East (psi 0) is SUMO's 90 deg, north 0, west 270, south 180; clockwise from north.
+    state = np.array([[1.0, 2.0, 0.0, 0.3, 0.1], [0.0, 0.0, 0.5 * math.pi, 0.0, 0.0],
+                      [-3.0, 4.0, math.pi, 0.0, 0.0], [5.0, 5.0, -0.5 * math.pi, 0.0, 0.0],
+                      [0.0, 0.0, 0.25 * math.pi, 0.0, 0.0]])
+    out = K.poses(state, 2.0)
+    assert out.shape == (3, 5)
+    h = math.sqrt(2.0)
+    np.testing.assert_allclose(out[0], [3.0, 0.0, -5.0, 5.0, h], atol=1e-12)
+    np.testing.assert_allclose(out[1], [2.0, 2.0, 4.0, 3.0, h], atol=1e-12)
+    np.testing.assert_allclose(out[2], [90.0, 0.0, 270.0, 180.0, 45.0], atol=1e-12)
