@@ -289,3 +289,30 @@ def test_record_poses_keeps_a_move_of_exactly_the_spacing():
     assert values[3, 1].tolist() == [0.0] * 4 and values[3, 3].tolist() == [0.0] * 4
     assert newest[0].tolist() == [1.0, 2.5, 0.3, 7.5]
     assert newest[1].tolist() == [1.0, 2.0, 0.1, 7.0]
+
+
+@pytest.mark.parametrize("local", [True, False])
+def test_the_ends_of_a_recorded_path(local):
+    # One recorded pose: the follower behind it is its distance away, on s = 0 (the
+    # zero-length segments of the clipped window do not divide by zero), curvature 0.
+    values, count = _recorded([10.0], [0.0], [0.0], [0.0], 8)
+    out, pointer = np.full((4, 1), np.nan), np.array([0], np.int64)
+    K.project_recorded(values, count, pointer, np.array([5.0]), np.array([1.0]),
+                       np.array([0.1]), 2, 6, 2, local, out)
+    assert abs(out[1, 0]) == pytest.approx(math.hypot(5.0, 1.0), rel=1e-14)
+    assert out[[0, 2, 3], 0].tolist() == pytest.approx([0.0, 0.1, 0.0], abs=1e-15)
+    assert pointer[0] == 0
+    # Ahead of it along its yaw: straight on (s = along, e_lat across the yaw line).
+    out = np.full((4, 1), np.nan)
+    K.project_recorded(values, count, pointer, np.array([13.0]), np.array([-0.5]),
+                       np.array([0.0]), 2, 6, 2, local, out)
+    assert out[:, 0].tolist() == pytest.approx([3.0, -0.5, 0.0, 0.0], abs=1e-15)
+    # Inside the last segment (fraction 0.9) the recorded path is used, even where the
+    # point is ahead of the last pose's yaw line (yaw pi/3 there).
+    values, count = _recorded([-1.0, 0.0, 1.0], [0.0] * 3, [0.0, 0.0, math.pi / 3.0],
+                              [0.0, 1.0, 2.0], 8)
+    out, pointer = np.full((4, 1), np.nan), np.array([1], np.int64)
+    K.project_recorded(values, count, pointer, np.array([0.9]), np.array([0.5]),
+                       np.array([0.3 * math.pi]), 1, 4, 1, local, out)
+    assert out[:, 0].tolist() == pytest.approx([1.9, 0.5, 0.0, math.pi / 6.0], abs=1e-14)
+    assert pointer[0] == 1
