@@ -143,16 +143,6 @@ def _rates(e_lat, e_heading, curvature, vx, vy, r):
     return vx * sin + vy * cos, r - curvature * l_rate, l_rate
 
 
-def error_rates(e_lat, e_heading, curvature, vx, vy, r):
-    """Rows ``(d e_lat/dt, d e_heading/dt, dl/dt)`` (3, n) of
-    :func:`latcosim.vehicle.tracking.error_rates`."""
-    out = np.empty((3, e_lat.size))
-    for j in range(e_lat.size):
-        out[0, j], out[1, j], out[2, j] = _rates(e_lat[j], e_heading[j], curvature[j], vx[j],
-                                                 vy[j], r[j])
-    return out
-
-
 def track(state, vx, hint, segments, samples, meta, out):
     """Step 2 of the loop for a group: the C.G.s (rows of ``state``: X, Y, psi, vy, r)
     projected on the desired path around ``hint``, the errors and their rates, packed as
@@ -193,14 +183,6 @@ def _k_ff(vehicle, vx, k_theta):
     """:func:`latcosim.controllers.gains.feedforward_gain` [m] at speed ``vx``."""
     a, b, cf, cr, m = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4]
     return a + b + m * (vx * vx) / (a + b) * (b / cf - a / cr + a / cr * k_theta) - b * k_theta
-
-
-def feedforward_gains(vehicle, vx, k_theta, k_ff):
-    """k_ff [m] per vehicle: ``k_ff`` if it is finite, else from the speed."""
-    out = np.empty(vx.size)
-    for j in range(vx.size):
-        out[j] = k_ff if math.isfinite(k_ff) else _k_ff(vehicle, vx[j], k_theta)
-    return out
 
 
 # ---------------------------------------------------------------------------------------
@@ -734,8 +716,8 @@ def pair_contacts(cx, cy, c, s, length, width, limit, depth):
 
 
 KERNELS = (
-    "_interpolate_one", "interpolate_path", "_project_one", "project_path", "error_rates",
-    "track", "feedforward_gains", "append_rows", "receive_messages", "lfp_steer",
+    "_interpolate_one", "interpolate_path", "_project_one", "project_path",
+    "track", "append_rows", "receive_messages", "lfp_steer",
     "lfp_steer_send",
     "send_messages", "record_poses", "project_recorded", "ff_steer", "bicycle_step",
     "bicycle_step_into", "steer_hold", "steer_hold_into", "poses", "poses_into", "divergence",

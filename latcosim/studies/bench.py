@@ -26,7 +26,6 @@ single-rate twin in the suite, run in the same bench over the same simulated tim
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import subprocess
@@ -354,8 +353,6 @@ def warm_up() -> None:
         OBS_L,
         advance,
         divergence,
-        error_rates,
-        feedforward_gains,
         pair_contacts,
         poses,
         route_match,
@@ -395,13 +392,11 @@ def warm_up() -> None:
                     limits, np.zeros(3, np.bool_), np.empty((3, 5)), np.empty((5, 3)),
                     np.empty(3, np.bool_))
             l = rows[OBS_L]
-    error_rates(l, l, l, l, l, l)
     for wide in (np.zeros(0, np.bool_), np.zeros(3, np.bool_)):
         for exits in (np.zeros(0), np.array([1.0])):
             for speeds in (np.zeros(0), l):
                 route_match(l, 1.0, 1.0, True, np.zeros(4, np.bool_), wide, exits, speeds,
                             0.01, 4.0, 6.0, np.empty(3, np.bool_))
-    feedforward_gains(np.ones(6), l, 0.5, math.nan)
     pair_contacts(l, l, l, l, 4.5, 1.8, 10.0, np.empty(3))
     for length in (0.0, 100.0):
         speed_cap(l, length, np.arange(3.0), np.ones(3), np.ones(3), np.ones(3), 0.05,

@@ -44,6 +44,12 @@ def test_floor_div_is_pythons(i):
     assert tuple(kernels._floor_div(i, 8)) == (i // 8, i % 8)
 
 
+def _error_rates(*rows):
+    """``kernels._rates`` (the error rates of one vehicle, inlined into ``track`` and
+    ``ff_steer``) per vehicle: rows ``(d e_lat/dt, d e_heading/dt, dl/dt)``."""
+    return np.array([kernels._rates(*map(float, column)) for column in zip(*rows)]).T
+
+
 def test_error_rates_on_a_straight_and_on_a_circle():
     # Straight (kappa = 0): d e_lat/dt = vx sin + vy cos, dl/dt = vx cos - vy sin,
     # d e_heading/dt = r.
@@ -51,7 +57,7 @@ def test_error_rates_on_a_straight_and_on_a_circle():
     vx, vy, r = np.array([10.0, 8.0, 20.0]), np.array([0.0, 0.5, -0.4]), np.array([0.1, -0.2,
                                                                                   0.05])
     zero = np.zeros(3)
-    out = kernels.error_rates(np.array([0.0, 1.0, -2.0]), e_heading, zero, vx, vy, r)
+    out = _error_rates(np.array([0.0, 1.0, -2.0]), e_heading, zero, vx, vy, r)
     np.testing.assert_allclose(out[0], vx * np.sin(e_heading) + vy * np.cos(e_heading),
                                rtol=1e-14)
     np.testing.assert_allclose(out[1], r, rtol=1e-14)
@@ -63,7 +69,7 @@ def test_error_rates_on_a_straight_and_on_a_circle():
     radius, e = 50.0, np.array([0.0, 2.0, -3.0])
     kappa = np.full(3, 1.0 / radius)
     r = vx / (radius - e)
-    out = kernels.error_rates(e, zero, kappa, vx, zero, r)
+    out = _error_rates(e, zero, kappa, vx, zero, r)
     np.testing.assert_allclose(out[0], 0.0, atol=1e-14)
     np.testing.assert_allclose(out[2], vx * radius / (radius - e), rtol=1e-14)
     np.testing.assert_allclose(out[1], 0.0, atol=1e-14)
@@ -78,15 +84,13 @@ def test_feedforward_gain_is_the_understeer_closed_form(vx):
     length = a + b
     # k_theta = 0: the wheelbase plus the understeer gradient m/L (b/Cf - a/Cr) times vx^2.
     want = length + m / length * (b / cf - a / cr) * vx**2
-    got = kernels.feedforward_gains(VEHICLE, np.array([vx]), 0.0, math.nan)
-    assert got[0] == pytest.approx(want, rel=1e-13)
+    got = kernels._k_ff(VEHICLE, vx, 0.0)
+    assert got == pytest.approx(want, rel=1e-13)
     # k_theta = 1: the rear axle's term a/Cr cancels, and b leaves the static part.
     want = a + m / length * (b / cf) * vx**2
-    got = kernels.feedforward_gains(VEHICLE, np.array([vx]), 1.0, math.nan)
-    assert got[0] == pytest.approx(want, rel=1e-13)
-    # A finite k_ff is taken as given, whatever the speed.
-    got = kernels.feedforward_gains(VEHICLE, np.array([vx, 2.0 * vx]), 1.0, 1.25)
-    assert got.tolist() == [1.25, 1.25]
+    got = kernels._k_ff(VEHICLE, vx, 1.0)
+    assert got == pytest.approx(want, rel=1e-13)
+    # (A finite k_ff is taken as given: tests/unit/test_kernels_laws.py.)
 
 
 def test_steering_hold_clips_and_ramps_towards_the_extrapolated_command():
