@@ -316,3 +316,13 @@ def test_the_ends_of_a_recorded_path(local):
                        np.array([0.3 * math.pi]), 1, 4, 1, local, out)
     assert out[:, 0].tolist() == pytest.approx([1.9, 0.5, 0.0, math.pi / 6.0], abs=1e-14)
     assert pointer[0] == 1
+
+
+def test_append_rows_of_a_single_row_counts_it():
+    values, count, newest = np.zeros((4, 1, 2)), np.zeros(1, np.int64), np.zeros((1, 2))
+    for k in range(6):
+        sample = np.array([[k, -k]], float)
+        assert tuple(K.append_rows(values, count, newest, np.array([True]), sample)) == (k + 1,
+                                                                                         k + 1)
+        assert values[k % 4, 0].tolist() == [k, -k] and newest[0].tolist() == [k, -k]
+    assert tuple(K.append_rows(values, count, newest, np.array([False]), sample)) == (6, 6)
