@@ -168,7 +168,8 @@ def test_a_zero_derivative_gain_skips_its_term():
         assert out[0].tolist() == pytest.approx(want, rel=1e-14)
 
 
-def test_lfp_steer_send_appends_the_outgoing_messages_that_advanced():
+@pytest.mark.parametrize("k_ff", [3.0, math.nan])
+def test_lfp_steer_send_appends_the_outgoing_messages_that_advanced(k_ff):
     obs = _obs(**OBS)
     values, count, pointer, messages = _buffers(1)
     newest = np.zeros((2, 4))
@@ -176,7 +177,7 @@ def test_lfp_steer_send_appends_the_outgoing_messages_that_advanced():
     newest[1, 0] = 100.0                 # row 1 empty: kept whatever its newest l
     out, valid, outgoing = np.zeros((2, 3)), np.zeros(3, bool), np.zeros((2, 4))
     fewest, most = K.lfp_steer_send(obs, np.array([1, 2]), np.array([0, 1]), GAINS1, VEHICLE,
-                                    3.0, 1, values, count, pointer, 16, out, valid, outgoing,
+                                    k_ff, 1, values, count, pointer, 16, out, valid, outgoing,
                                     newest, 0.05, np.ones(2, bool))
     assert (fewest, most) == (1, 7)
     assert count.tolist() == [7, 1]
@@ -184,9 +185,11 @@ def test_lfp_steer_send_appends_the_outgoing_messages_that_advanced():
     assert values[0, 1].tolist() == outgoing[1].tolist()
     assert newest.tolist() == outgoing.tolist()
     assert outgoing[0, 0] == 30.0 and outgoing[1, 0] == 21.0
+    ff = k_ff if math.isfinite(k_ff) else _k_ff(OBS["vx"][0], GAINS1[1])
+    assert outgoing[0, 3] == pytest.approx(ff * OBS["curvature"][0], rel=1e-14)   # u_l
     # Again at the same l: nothing new is kept (the l did not advance by 0.05 m).
     fewest, most = K.lfp_steer_send(obs, np.array([1, 2]), np.array([0, 1]), GAINS1, VEHICLE,
-                                    3.0, 1, values, count, pointer, 16, out, valid, outgoing,
+                                    k_ff, 1, values, count, pointer, 16, out, valid, outgoing,
                                     newest, 0.05, np.ones(2, bool))
     assert (fewest, most) == (1, 7) and count.tolist() == [7, 1]
 
@@ -211,6 +214,17 @@ def test_ff_steer_leaders_on_the_path_followers_on_their_recorded_reference(k_ff
         deh = r - kappa * dl
         want.append(_fb(gains, e, eh, de, deh) + ff[i] * kappa)
     assert steer.tolist() == pytest.approx(want, rel=1e-14, abs=1e-15)
+
+
+def test_ff_steer_writes_only_the_vehicles_it_is_given():
+    obs = _obs(**OBS)
+    steer = np.full(3, np.nan)
+    K.ff_steer(obs, np.array([1]), np.zeros(0, np.int64), np.zeros(0, np.int64), GAINS1[:4],
+               VEHICLE, 2.0, np.zeros((4, 0)), steer)
+    assert math.isnan(steer[0]) and math.isnan(steer[2])
+    assert steer[1] == pytest.approx(_fb(GAINS1, OBS["e_lat"][1], OBS["e_heading"][1],
+                                         OBS["e_lat_rate"][1], OBS["e_heading_rate"][1])
+                                     + 2.0 * OBS["curvature"][1], rel=1e-14)
 
 
 def test_ff_steer_two_platoons_and_zero_derivative_gains():

@@ -133,9 +133,12 @@ def test_a_single_message_brackets_nothing_even_at_its_own_arc_length():
         pointer = np.array([0], np.int64)
         mixed, valid = K.receive_messages(values, count, pointer, np.array([l]), 8)
         assert valid.tolist() == [False] and mixed.tolist() == [[0.0, 0.0]]
+        assert valid.dtype == np.bool_
+        if l <= 5.0:
+            assert pointer[0] == 0          # not past the window: the pointer stays
     # Two messages: their l's are bracketed, both ends included.
-    values, count = _messages([5.0, 6.0])
-    for l, want in ((5.0, 51.0), (6.0, 61.0), (5.25, 53.5)):
+    values, count = _messages([5.0, 5.5])
+    for l, want in ((5.0, 51.0), (5.5, 56.0), (5.25, 53.5)):
         pointer = np.array([0], np.int64)
         mixed, valid = K.receive_messages(values, count, pointer, np.array([l]), 8)
         assert valid.tolist() == [True]
@@ -147,7 +150,7 @@ def test_the_message_window_covers_width_messages_from_two_before_the_pointer():
     values, count = _messages(ls, capacity=32)
     width = 8
     # Pointer 10: the window is messages 8..15.
-    for l, valid_, pointer_ in ((9.5, True, 9), (12.5, True, 12), (15.0, True, 14),
+    for l, valid_, pointer_ in ((8.5, True, 8), (9.5, True, 9), (12.5, True, 12), (15.0, True, 14),
                                 (15.5, False, 13), (20.0, False, 13), (7.5, False, 10)):
         pointer = np.array([10], np.int64)
         mixed, valid = K.receive_messages(values, count, pointer, np.array([l]), width)
@@ -189,6 +192,9 @@ def test_a_straight_recorded_path(local):
     for px, py, psi, pointer0, want in (
             (7.3, 2.4, 0.05, 14, (7.3, 0.4, 0.05, 14)),
             (3.1, 1.0, -0.2, 9, (3.1, -1.0, -0.2, 6)),
+            (2.2, 2.3, 0.0, 9, (2.2, 0.3, 0.0, 4)),           # the window's first segment
+            (11.2, 1.9, 0.0, 9, (11.2, -0.1, 0.0, 22)),       # and its last one
+            (13.0, 2.4, 0.0, 9, (11.5, math.hypot(1.5, 0.4), 0.0, 22)),   # past the window
             (19.5, 2.0, 0.0, 30, (19.5, 0.0, 0.0, 38)),       # the newest pose
             (21.0, 2.5, 0.1, 36, (21.0, 0.5, 0.1, 38)),       # past it: straight on
     ):
@@ -218,6 +224,16 @@ def test_a_circular_recorded_path_has_curvature_one_over_r(local):
         assert out[1, 0] == pytest.approx(offset, abs=2e-3)
         assert out[2, 0] == pytest.approx(0.02, abs=1e-4)
         assert out[3, 0] == pytest.approx(1.0 / radius, rel=1e-9)
+    # The central difference over one sample each way (0.8 m of arc): still 1 / R.
+    theta = 0.01 * np.arange(n)
+    values, count = _recorded(40.0 * np.cos(theta), 40.0 * np.sin(theta),
+                              theta + 0.5 * math.pi, 40.0 * theta, capacity)
+    out, pointer = np.full((4, 1), np.nan), np.array([150], np.int64)
+    t = theta[150] + 0.004
+    K.project_recorded(values, count, pointer, np.array([40.0 * math.cos(t)]),
+                       np.array([40.0 * math.sin(t)]), np.array([t + 0.5 * math.pi]), 20, 120,
+                       1, local, out)
+    assert out[3, 0] == pytest.approx(1.0 / 40.0, rel=1e-9)
 
 
 def test_the_walk_from_the_pointer_finds_the_brute_force_closest_segment():
@@ -279,16 +295,48 @@ def test_record_poses_keeps_a_move_of_exactly_the_spacing():
     count = np.array([3, 3, 0, 3], np.int64)
     newest = np.array([[1.0, 2.0, 0.1, 7.0]] * 4)
     newest[2] = (50.0, 50.0, 0.0, 99.0)         # an empty row: whatever its newest
-    x, y = np.array([1.0, 1.25, 4.0, 3.0]), np.array([2.5, 2.0, 5.0, 2.0])
+    # Moves (3, 4): 5 m, the spacing; (0, 4.5), (3.5, 0): less; hidden.
+    x, y = np.array([4.0, 1.0, 4.0, 4.5]), np.array([6.0, 6.5, 5.0, 2.0])
     psi = np.array([0.3, 0.2, -0.1, 0.0])
     fewest, most = K.record_poses(values, count, newest, x, y, psi,
-                                  np.array([True, True, True, False]), 0.5)
+                                  np.array([True, True, True, False]), 5.0)
     assert count.tolist() == [4, 3, 1, 3] and (fewest, most) == (1, 4)
-    assert values[3, 0].tolist() == [1.0, 2.5, 0.3, 7.5]
+    assert values[3, 0].tolist() == [4.0, 6.0, 0.3, 12.0]
     assert values[0, 2].tolist() == [4.0, 5.0, -0.1, 0.0]
     assert values[3, 1].tolist() == [0.0] * 4 and values[3, 3].tolist() == [0.0] * 4
-    assert newest[0].tolist() == [1.0, 2.5, 0.3, 7.5]
+    assert newest[0].tolist() == [4.0, 6.0, 0.3, 12.0]
     assert newest[1].tolist() == [1.0, 2.0, 0.1, 7.0]
+    # In x only, in y only: 3.5 and 4.5 m, not kept with a spacing of 5 m; 5 m in x, kept.
+    fewest, most = K.record_poses(values, count, newest, np.array([7.5, 1.0, 9.0, 0.0]),
+                                  np.array([6.0, 6.5, 5.0, 0.0]),
+                                  psi, np.array([True, True, True, False]), 5.0)
+    assert count.tolist() == [4, 3, 2, 3]
+    assert values[1, 2].tolist() == [9.0, 5.0, -0.1, 5.0]
+
+
+def test_send_messages_keeps_a_message_that_advanced_exactly_the_spacing():
+    values, count = np.zeros((4, 2, 2)), np.array([1, 1], np.int64)
+    newest = np.array([[10.0, 1.0], [10.0, 1.0]])
+    sample = np.array([[10.5, 2.0], [10.25, 3.0]])
+    assert tuple(K.send_messages(values, count, newest, sample, 0.5,
+                                 np.array([True, True]))) == (1, 2)
+    assert count.tolist() == [2, 1] and values[1, 0].tolist() == [10.5, 2.0]
+
+
+def test_the_heading_in_the_last_segment_of_each_lap_of_a_circle():
+    """A circle of radius 20 m (heading gain 2 pi a lap), between its last sample and the
+    lap's end: the heading is l / R + pi / 2, lap after lap."""
+    n, radius = 400, 20.0
+    u = 2.0 * math.pi * np.arange(n) / n
+    l = radius * u
+    path = DesiredPath(Curve(l, radius * np.cos(u), radius * np.sin(u), u + 0.5 * math.pi,
+                             np.full(n, 1.0 / radius)), True)
+    assert path.turn == pytest.approx(2.0 * math.pi)
+    spacing = l[1]
+    at = np.array([k * path.length + path.length - 0.5 * spacing for k in range(3)])
+    out = np.full((4, 3), np.nan)
+    K.interpolate_path(at, path._samples_table, path._meta, out)
+    np.testing.assert_allclose(out[2], at / radius + 0.5 * math.pi, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("local", [True, False])
@@ -307,6 +355,12 @@ def test_the_ends_of_a_recorded_path(local):
     K.project_recorded(values, count, pointer, np.array([13.0]), np.array([-0.5]),
                        np.array([0.0]), 2, 6, 2, local, out)
     assert out[:, 0].tolist() == pytest.approx([3.0, -0.5, 0.0, 0.0], abs=1e-15)
+    # A pose heading north (yaw pi/2), a follower 0.5 m ahead and 0.5 m to its right.
+    values, count = _recorded([10.0], [0.0], [0.5 * math.pi], [4.0], 8)
+    out = np.full((4, 1), np.nan)
+    K.project_recorded(values, count, pointer, np.array([10.5]), np.array([0.5]),
+                       np.array([0.5 * math.pi + 0.1]), 2, 6, 2, local, out)
+    assert out[:, 0].tolist() == pytest.approx([4.5, -0.5, 0.1, 0.0], abs=1e-14)
     # Inside the last segment (fraction 0.9) the recorded path is used, even where the
     # point is ahead of the last pose's yaw line (yaw pi/3 there).
     values, count = _recorded([-1.0, 0.0, 1.0], [0.0] * 3, [0.0, 0.0, math.pi / 3.0],

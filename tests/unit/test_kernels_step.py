@@ -242,3 +242,12 @@ def test_poses_are_the_front_bumpers_and_sumos_compass_angles():
     np.testing.assert_allclose(out[0], [3.0, 0.0, -5.0, 5.0, h], atol=1e-12)
     np.testing.assert_allclose(out[1], [2.0, 2.0, 4.0, 3.0, h], atol=1e-12)
     np.testing.assert_allclose(out[2], [90.0, 0.0, 270.0, 180.0, 45.0], atol=1e-12)
+
+
+def test_substeps_with_the_lateral_mode_the_fastest():
+    # A long yaw inertia: (Cf + Cr) / (m v) = 113 / v exceeds (a^2 Cf + b^2 Cr) / (Iz v).
+    row = np.array([1.2, 1.6, 8.0e4, 9.0e4, 1500.0, 9000.0])
+    for v, dt in ((10.0, 0.05), (2.0, 0.05), (30.0, 0.2)):
+        n, slowest = K.substeps_for(np.array([v, v + 5.0]), dt, row, 1.0)
+        assert slowest == v
+        assert n == max(1, math.ceil(1.7e5 / (1500.0 * v) * dt / 0.5))
