@@ -380,3 +380,18 @@ def test_append_rows_of_a_single_row_counts_it():
                                                                                          k + 1)
         assert values[k % 4, 0].tolist() == [k, -k] and newest[0].tolist() == [k, -k]
     assert tuple(K.append_rows(values, count, newest, np.array([False]), sample)) == (6, 6)
+
+
+def test_the_walk_looks_eight_segments_past_a_local_minimum():
+    """A recorded path along y = 0 with a spike of 7 samples (10..16) at y = 100: walking
+    from segment 8 towards the follower at (20, 0.5), segment 9 is a local minimum and the
+    next closer segment (16) is 7 steps on: found (LOCAL_REACH = 8), as by the full scan."""
+    k = np.arange(31.0)
+    y = np.where((k >= 10) & (k <= 16), 100.0, 0.0)
+    values, count = _recorded(k, y, np.zeros(31), k, 64)
+    for local in (True, False):
+        out, pointer = np.full((4, 1), np.nan), np.array([8], np.int64)
+        K.project_recorded(values, count, pointer, np.array([20.0]), np.array([0.5]),
+                           np.array([0.0]), 5, 30, 2, local, out)
+        assert pointer[0] == 19
+        assert out[:, 0].tolist() == pytest.approx([20.0, 0.5, 0.0, 0.0], abs=1e-12)
