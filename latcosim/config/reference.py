@@ -11,6 +11,7 @@ the checks accept). Regenerate with::
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import re
 import sys
@@ -290,8 +291,11 @@ def render() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Write :data:`DOCUMENT` (or the file given as the only argument)."""
-    argv = sys.argv[1:] if argv is None else argv
-    target = Path(argv[0]) if argv else DOCUMENT
+    parser = argparse.ArgumentParser(prog=REGENERATE, description="Write the config "
+                                     "reference (every key, type, unit, default, range).")
+    parser.add_argument("target", nargs="?", type=Path, default=DOCUMENT,
+                        help=f"the Markdown file to write (default: {DOCUMENT})")
+    target = parser.parse_args(argv).target
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(render())
     print(f"written {target}")

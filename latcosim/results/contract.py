@@ -17,6 +17,7 @@ FF platoon with at least one follower); ``friction`` (``vehicle.friction`` given
 
 from __future__ import annotations
 
+import argparse
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -271,6 +272,23 @@ def update_readme(readme: Path) -> bool:
     return new != text
 
 
+def main(argv: list[str] | None = None) -> int:
+    """Regenerate the results table in a README (``README.md`` by default)."""
+    parser = argparse.ArgumentParser(prog="python -m latcosim.results.contract",
+                                     description="Regenerate the README's results table "
+                                     "from the written schema.")
+    parser.add_argument("readme", nargs="?", type=Path, default=Path("README.md"),
+                        help="the README holding the generated table (default: README.md)")
+    target = parser.parse_args(argv).readme
+    try:
+        changed = update_readme(target)
+    except (OSError, ValueError) as error:
+        print(f"error: {target}: cannot update the results table ({error}); give the "
+              f"README that holds the {START} ... {END} markers", file=sys.stderr)
+        return 2
+    print(f"{target}: {'updated' if changed else 'already up to date'}")
+    return 0
+
+
 if __name__ == "__main__":
-    target = Path(sys.argv[1] if len(sys.argv) > 1 else "README.md")
-    print(f"{target}: {'updated' if update_readme(target) else 'already up to date'}")
+    sys.exit(main())
