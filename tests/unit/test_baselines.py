@@ -71,6 +71,7 @@ def test_registry_and_config_know_the_new_laws():
 
 
 # -- the laws' closed forms ---------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("e_lat", [-0.8, 0.0, 0.3])
 def test_pure_pursuit_on_a_straight_path_is_coulters_arc(e_lat):
     path = straight()
@@ -227,6 +228,7 @@ def test_look_ahead_map_dc_and_norm_closed_form():
     assert result["cases"]["look_ahead/e_lat"]["string_stable"] is False
 
 
+@pytest.mark.slow
 def test_look_ahead_map_norm_against_python_control():
     pytest.importorskip("control")
     gains = dataclasses.replace(G, follower_look_ahead=20.0, follower_gains=(0.05, 0.3))

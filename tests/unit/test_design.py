@@ -155,6 +155,7 @@ def test_best_is_the_least_attenuating_string_stable_design():
 # --- speed sweep --------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_speed_sweep_table_ii_stable_at_10_not_at_35():
     speeds = np.array([5.0, 10.0, 20.0, 30.0, 35.0])
     sweep = design.speed_sweep(P, TABLE_II, speeds, np.linspace(-0.1, 0.0, 6),

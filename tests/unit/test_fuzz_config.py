@@ -12,6 +12,7 @@ import json
 import math
 from pathlib import Path
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -36,6 +37,7 @@ def numbers(value):
         yield value
 
 
+@pytest.mark.slow
 @budget(300)
 @given(st.lists(override(), min_size=1, max_size=4))
 def test_any_overrides_load_finite_or_fail_in_one_line(overrides):
@@ -60,6 +62,7 @@ def run_main(argv: list[str]) -> tuple[int, str, str]:
     return status, out.getvalue(), err.getvalue()
 
 
+@pytest.mark.slow
 @budget(40)
 @given(st.lists(override(), min_size=1, max_size=3), st.booleans())
 def test_analyze_exits_0_with_strict_json_or_2_with_one_line(overrides, as_json):

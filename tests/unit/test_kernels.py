@@ -107,6 +107,7 @@ def _gains(strategy: str, output: str) -> ControllerGains:
     return ControllerGains(strategy=strategy)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("leaders", [6, np.array([1, 0, 0, 1, 0, 0], bool)],
                          ids=["one_platoon", "two_platoons"])
 @pytest.mark.parametrize("strategy, output, information", CASES,
@@ -153,6 +154,7 @@ def test_controllers_match_numpy_in_a_closed_loop(strategy, output, information,
         l = rows[kernels.OBS_L]
 
 
+@pytest.mark.slow
 def test_recorded_path_search_from_the_pointer_finds_the_full_searchs_segment():
     """The O(1) search (a few segments from the pointer) and the scan of the whole window
     give the same closest points on noisy recorded paths."""

@@ -61,6 +61,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 def test_simulate_matches_monolithic_platoon(name):
     gains = CASES[name]
@@ -149,6 +150,7 @@ def test_unknown_strategy_raises():
 # --- members that leave: the follower re-links to the member before -----------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("strategy", ["ff", "lfp"])
 def test_relinked_follower_matches_a_platoon_without_the_member(strategy):
     gains = replace(TABLE_II, strategy=strategy)

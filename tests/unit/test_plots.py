@@ -98,6 +98,7 @@ def assert_draws(figures: dict, folder: Path, errors: pd.DataFrame, summary: pd.
                and np.allclose(line.get_ydata(), path["y"]) for line in paths)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("growth", "strategy"), [(0.7, "lfp"), (1.4, "ff")])
 def test_plot_results_draws_the_tables(tmp_path: Path, drawn, growth: float,
                                        strategy: str) -> None:
@@ -115,6 +116,7 @@ def test_plot_results_draws_the_tables(tmp_path: Path, drawn, growth: float,
                    for ax in drawn[results / "figures" / "l2_norms.png"].axes[:2])
 
 
+@pytest.mark.slow
 def test_plot_results_custom_out_dir_and_missing_meta(tmp_path: Path) -> None:
     results = _write_results(tmp_path / "run", 0.7, "lfp")
     (results / "meta.json").unlink()
@@ -130,6 +132,7 @@ def test_plot_results_missing_summary_raises(tmp_path: Path) -> None:
         plot_results(results)
 
 
+@pytest.mark.slow
 def test_plot_results_of_several_platoons_draws_each_one(tmp_path: Path, drawn) -> None:
     """Two platoons in one folder: one set of figures per platoon, each titled with its own
     strategy and verdict, and only its own vehicles drawn."""
@@ -161,6 +164,7 @@ def test_plot_results_of_several_platoons_draws_each_one(tmp_path: Path, drawn) 
                      pd.read_csv(folder / "path.csv"), verdict, strategy)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("file_format", "magic"), [("pdf", b"%PDF"), ("svg", b"<?xml")])
 def test_plot_results_other_formats(tmp_path: Path, file_format: str, magic: bytes) -> None:
     results = _write_results(tmp_path / "run", 0.7, "lfp")

@@ -285,6 +285,7 @@ def test_verdict_cells_aggregate_seeds_and_mark_failures(tmp_path):
     assert np.isnan(cells.loc[("8.0", "0.0"), "max_ratio_e_lat"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("keys, count", [(["platoon.speed", "controller.k_lp"], 2),
                                          (["platoon.speed"], 2), ([], 2)])
 def test_plot_of_a_sweep_folder_writes_one_figure_per_output(tmp_path, keys, count):

@@ -467,6 +467,7 @@ def _parallel(first: theory.StateSpace, second: theory.StateSpace) -> theory.Sta
                              C=np.hstack((first.C, second.C)), D=first.D + second.D)
 
 
+@pytest.mark.slow
 def test_hinf_finds_a_narrow_resonance_the_grid_misses():
     # a broad peak 1 / (2 zeta sqrt(1 - zeta^2)) = 2.066 (zeta 0.25) at 1 rad/m, plus a
     # resonance of gain 5.0 at damping 1e-4 at 37 rad/m: far narrower than the grid's steps

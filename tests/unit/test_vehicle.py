@@ -218,6 +218,7 @@ def test_bicycle_parameters_reject_invalid_values(name, value):
         BicycleParameters(**{name: value})
 
 
+@pytest.mark.slow
 def test_model_blends_smoothly_from_kinematic_to_dynamic():
     """Across the blend band the steady yaw rate changes continuously with speed: from the
     kinematic vx tan(delta)/L below MIN_DYNAMIC_SPEED to the dynamic steady state above
