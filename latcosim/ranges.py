@@ -11,12 +11,13 @@ MAX_INTEGER = 2**31 - 1
 
 
 def check_range(name: str, value: float, low: float, high: float, unit: str = "",
-                low_open: bool = False) -> None:
+                low_open: bool = False, high_open: bool = False) -> None:
     """Raise ``ValueError`` naming ``name`` and its range unless ``low <= value <= high``
-    (``low < value`` with ``low_open``)."""
-    inside = (value > low if low_open else value >= low) and value <= high
+    (``low < value`` with ``low_open``, ``value < high`` with ``high_open``)."""
+    inside = ((value > low if low_open else value >= low)
+              and (value < high if high_open else value <= high))
     if not inside:
-        bracket = "(" if low_open else "["
+        opening, closing = "(" if low_open else "[", ")" if high_open else "]"
         low, high = (f"{v}" if isinstance(v, int) else f"{v:g}" for v in (low, high))
-        raise ValueError(f"{name} must be in {bracket}{low}, {high}]{' ' + unit if unit else ''}"
-                         f", got {value!r}")
+        raise ValueError(f"{name} must be in {opening}{low}, {high}{closing}"
+                         f"{' ' + unit if unit else ''}, got {value!r}")

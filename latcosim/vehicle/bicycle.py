@@ -109,8 +109,9 @@ class BicycleParameters:
                                 ("cornering_front", 100.0, 1e7), ("cornering_rear", 100.0, 1e7),
                                 ("cg_to_front_axle", 0.05, 10.0),
                                 ("cg_to_rear_axle", 0.05, 10.0), ("length", 0.5, 30.0),
-                                ("width", 0.3, 5.0), ("max_steer", 0.01, 1.2)):
+                                ("width", 0.3, 5.0)):
             check_range(f"vehicle.{name}", getattr(self, name), low, high)
+        check_range("vehicle.max_steer", self.max_steer, 0.01, 1.2, "rad", high_open=True)
         check_range("vehicle.front_overhang", self.front_overhang, 0.0, 5.0, "m")
         if self.cg_to_front_axle + self.front_overhang > self.length:
             raise ValueError("vehicle.length must cover cg_to_front_axle + front_overhang")

@@ -10,6 +10,7 @@ import re
 
 import pytest
 
+from latcosim.ranges import check_range
 from latcosim.vehicle.bicycle import BicycleParameters
 
 # The docstring's ranges: key, low, high, how the message prints them. A body long enough
@@ -67,9 +68,19 @@ def test_max_steer_is_a_road_wheel_angle_below_1_2_rad():
                    f"got {outside}")
         with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
             vehicle(max_steer=outside)
-    with pytest.raises(ValueError, match=r"^vehicle\.max_steer must be in \[0\.01, 1\.2\], "
+    # the range printed is the one accepted: 1.2 itself is refused, so the bracket is open
+    with pytest.raises(ValueError, match=r"^vehicle\.max_steer must be in \[0\.01, 1\.2\) rad, "
                                          r"got 0\.0099$"):
         vehicle(max_steer=0.0099)
+
+
+def test_a_range_open_at_the_top_refuses_its_bound_and_says_so():
+    check_range("x", math.nextafter(1.2, 0.0), 0.01, 1.2, high_open=True)
+    check_range("x", 1.2, 0.01, 1.2)
+    with pytest.raises(ValueError, match=r"^x must be in \(0, 1\.2\) m, got 1\.2$"):
+        check_range("x", 1.2, 0.0, 1.2, "m", low_open=True, high_open=True)
+    with pytest.raises(ValueError, match=r"^x must be in \(0, 1\.2\) m, got 0\.0$"):
+        check_range("x", 0.0, 0.0, 1.2, "m", low_open=True, high_open=True)
 
 
 def test_unknown_model_and_tyres_are_named_with_the_choices():
