@@ -314,9 +314,14 @@ def project_on_segments(px: np.ndarray, py: np.ndarray, x0: np.ndarray, y0: np.n
 
 
 def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
-    """Whether two non-adjacent segments of a polyline intersect (O(n^2), vectorised per
-    segment)."""
+    """Whether the polyline crosses itself: two non-adjacent segments intersect properly,
+    or the polyline passes through one of its points twice and the two passes cross there
+    (a figure eight through a shared vertex, a vertex of one pass on a segment of the
+    other with its neighbours on both sides). Touches (the other pass stays on one side,
+    an open end lands on a segment) and runs along a segment of itself do not count.
+    O(n^2), vectorised per segment."""
     x, y = np.asarray(x, float), np.asarray(y, float)
+    vx, vy = x, y
     if closed:
         x, y = np.append(x, x[0]), np.append(y, y[0])
     ax, ay, bx, by = x[:-1], y[:-1], x[1:], y[1:]
@@ -325,10 +330,16 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
     def orientation(px, py, qx, qy, rx, ry):
         return np.sign((qx - px) * (ry - py) - (qy - py) * (rx - px))
 
+    low_x, high_x = np.minimum(ax, bx), np.maximum(ax, bx)
+    low_y, high_y = np.minimum(ay, by), np.maximum(ay, by)
+    contacts = set()
     for i in range(n - 2):
         j = np.arange(i + 2, n)
         if closed and i == 0:
             j = j[j != n - 1]
+        # only segments whose bounding boxes meet segment i's can touch it
+        j = j[(low_x[j] <= high_x[i]) & (high_x[j] >= low_x[i]) & (low_y[j] <= high_y[i])
+              & (high_y[j] >= low_y[i])]
         if len(j) == 0:
             continue
         d1 = orientation(ax[i], ay[i], bx[i], by[i], ax[j], ay[j])
@@ -337,4 +348,82 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
         d4 = orientation(ax[j], ay[j], bx[j], by[j], bx[i], by[i])
         if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
             return True
-    return False
+        # a vertex of one segment lying on the other: decided by the passes around it
+        for d, vertex, segment, other in ((d1, j, i, False), (d2, j + 1, i, False),
+                                          (d3, i, j, True), (d4, i + 1, j, True)):
+            on = np.flatnonzero(d == 0)
+            if on.size:
+                vertices = np.broadcast_to(vertex, j.shape)[on]
+                segments = np.broadcast_to(segment, j.shape)[on]
+                if other:       # vertex i or i + 1 on the segments j
+                    keep = _within(ax[segments], ay[segments], bx[segments], by[segments],
+                                   x[vertices], y[vertices])
+                else:           # the vertices j or j + 1 on segment i
+                    keep = _within(ax[i], ay[i], bx[i], by[i], x[vertices], y[vertices])
+                contacts.update(zip(vertices[keep].tolist(), segments[keep].tolist()))
+    count = len(vx)
+    return any(_passes_cross(vx, vy, closed, vertex % count if closed else vertex, segment)
+               for vertex, segment in sorted(contacts))
+
+
+def _within(px, py, qx, qy, rx, ry) -> np.ndarray:
+    """Whether the points ``r``, on the line through segment ``p``-``q``, lie on it
+    (its ends included)."""
+    along = (rx - px) * (qx - px) + (ry - py) * (qy - py)
+    return (along >= 0.0) & (along <= (qx - px) ** 2 + (qy - py) ** 2)
+
+
+def _passes_cross(x: np.ndarray, y: np.ndarray, closed: bool, vertex: int,
+                  segment: int) -> bool:
+    """Whether the pass of the polyline through ``vertex`` crosses the pass along
+    ``segment`` (from point ``segment`` to the next) at that vertex: its two neighbours lie
+    strictly on the two sides the other pass divides the plane into around the vertex.
+    False when the vertex is not on the segment, is an open end, or a neighbour lies along
+    the other pass (an overlap: not decided here)."""
+    count = len(x)
+
+    def point(index):
+        if closed:
+            return x[index % count], y[index % count]
+        return (x[index], y[index]) if 0 <= index < count else None
+
+    p, start, end = point(vertex), point(segment), point(segment + 1)
+    if end is None or vertex in (segment, (segment + 1) % count if closed else segment + 1):
+        return False
+    cross = (end[0] - start[0]) * (p[1] - start[1]) - (end[1] - start[1]) * (p[0] - start[0])
+    along = (p[0] - start[0]) * (end[0] - start[0]) + (p[1] - start[1]) * (end[1] - start[1])
+    if cross != 0.0 or along < 0.0 or along > (end[0] - start[0]) ** 2 + (end[1] - start[1]) ** 2:
+        return False
+    # the other pass around p: through the segment's inside, or through its end vertex
+    if p == start:
+        other = (point(segment - 1), end)
+    elif p == end:
+        other = (start, point(segment + 2))
+    else:
+        other = (start, end)
+    own = (point(vertex - 1), point(vertex + 1))
+    if None in other or None in own:
+        return False            # an open end: the pass stops here, it cannot cross
+    (a1, a2), (b1, b2) = ([(q[0] - p[0], q[1] - p[1]) for q in pair] for pair in (other, own))
+
+    def cross_of(u, v):
+        return u[0] * v[1] - u[1] * v[0]
+
+    def dot_of(u, v):
+        return u[0] * v[0] + u[1] * v[1]
+
+    if any(cross_of(a, b) == 0.0 and dot_of(a, b) > 0.0 for a in (a1, a2) for b in (b1, b2)):
+        return False            # a neighbour along the other pass: an overlap, not decided
+    turn = cross_of(a2, a1)
+    if turn == 0.0 and dot_of(a2, a1) > 0.0:
+        return False            # the other pass turns back on itself: no two sides
+
+    def left(b):
+        """Whether ray ``b`` lies in the sector swept counter-clockwise from a2 to a1."""
+        if turn > 0.0:
+            return cross_of(a2, b) > 0.0 and cross_of(b, a1) > 0.0
+        if turn < 0.0:
+            return cross_of(a2, b) > 0.0 or cross_of(b, a1) > 0.0
+        return cross_of(a2, b) > 0.0
+
+    return left(b1) != left(b2)

@@ -1,8 +1,9 @@
 """Self-crossing of a polyline (latcosim.road.geometry.crosses_itself) where it touches
 itself: an end, or a vertex, on another segment, from the left and from the right of it.
 
-Only proper crossings count (``test_polyline.py::test_touching_is_not_crossing`` has a last
-vertex landing on the first segment from its left): each touch here is built from whole
+Touches do not count (``test_polyline.py::test_touching_is_not_crossing`` has a last
+vertex landing on the first segment from its left); passes through one point that change
+sides there do. Each touch here is built from whole
 metres so that the touching vertex lies exactly on the other segment, and moved across it
 by 1 mm it becomes a crossing.
 """
@@ -11,7 +12,9 @@ from __future__ import annotations
 
 import pytest
 
+from latcosim.exceptions import LatcosimError
 from latcosim.road.geometry import crosses_itself
+from latcosim.road.path import read_polyline
 
 # (x, y, index of the touching vertex, direction [dx, dy] that moves it across)
 TOUCHES = {
@@ -45,11 +48,64 @@ def test_a_touch_is_not_a_crossing_and_1_mm_across_it_is(name):
     assert crosses_itself(x[::-1], y[::-1], False) is True
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "crosses_itself counts proper crossings of two segments only: a figure eight whose "
-    "crossing point is a vertex of both passes (or a path crossing a segment through one "
-    "of its vertices) is a touch to it, so such a polyline is not reported as crossing "
-    "itself"))
-def test_a_figure_eight_crossing_at_a_shared_vertex_crosses_itself():
-    x, y = [0.0, 5.0, 10.0, 10.0, 5.0, 0.0], [0.0, 5.0, 10.0, 0.0, 5.0, 10.0]
-    assert crosses_itself(x, y, True) is True
+# Passes through one point twice, built on whole metres so the point is exact: (x, y, closed,
+# whether they cross). Crossing: the second pass's neighbours lie on both sides of the first.
+PASSES = {
+    "figure eight through a shared vertex (closed)": (
+        [0.0, 5.0, 10.0, 10.0, 5.0, 0.0], [0.0, 5.0, 10.0, 0.0, 5.0, 10.0], True, True),
+    "figure eight through a shared vertex (open)": (
+        [0.0, 5.0, 10.0, 10.0, 5.0, 0.0], [0.0, 5.0, 10.0, 0.0, 5.0, 10.0], False, True),
+    "a vertex crossing the inside of a segment": (
+        [0.0, 10.0, 10.0, 5.0, 5.0, 5.0], [0.0, 0.0, 5.0, 5.0, 0.0, -5.0], False, True),
+    "two passes kissing at a shared vertex": (
+        [0.0, 5.0, 10.0, 10.0, 5.0, 0.0], [0.0, 5.0, 0.0, 10.0, 5.0, 10.0], True, False),
+    "a shared vertex, the second pass on one side at a right angle": (
+        [0.0, 5.0, 10.0, 10.0, 5.0, 5.0, 0.0], [0.0, 0.0, 0.0, 5.0, 0.0, 5.0, 5.0], True,
+        False),
+    # the first pass bends at (5, 5), from below to the right; the second goes through it
+    "a shared vertex, the second pass straight across a bend of the first": (
+        [0.0, 5.0, 5.0, 10.0, 10.0, 0.0, 5.0, 10.0], [0.0, 0.0, 5.0, 5.0, 10.0, 10.0, 5.0, 0.0],
+        False, True),
+    "a shared vertex, the second pass in and out on the outside of the bend": (
+        [0.0, 5.0, 5.0, 10.0, 10.0, 0.0, 5.0, 0.0], [0.0, 0.0, 5.0, 5.0, 10.0, 10.0, 5.0, 6.0],
+        False, False),
+    "an out-and-back spike along a segment (an overlap, not a crossing)": (
+        [0.0, 10.0, 10.0, 5.0, 5.0, 15.0], [0.0, 0.0, 5.0, 5.0, 0.0, 0.0], False, False),
+    "an open end on a shared vertex": (
+        [0.0, 10.0, 10.0, 5.0, 5.0], [0.0, 0.0, 5.0, 5.0, 0.0], False, False),
+}
+
+
+def _turned(x, y, quarter):
+    """The polyline turned by ``quarter`` quarter turns about the origin (exact)."""
+    for _ in range(quarter):
+        x, y = [-v for v in y], list(x)
+    return x, y
+
+
+@pytest.mark.parametrize("quarter", [0, 1, 2, 3])
+@pytest.mark.parametrize("name", list(PASSES))
+def test_passes_through_one_point_cross_when_they_change_sides(name, quarter):
+    x, y, closed, crosses = PASSES[name]
+    x, y = _turned(x, y, quarter)
+    assert crosses_itself(x, y, closed) is crosses
+    assert crosses_itself(x[::-1], y[::-1], closed) is crosses         # the other way round
+    mirrored = [-v for v in x]
+    assert crosses_itself(mirrored, y, closed) is crosses             # mirror image
+    # the same shape with each segment halved: the contact is then a vertex and a segment
+    # middle, or two vertices, in other places of the lists
+    hx = [v for a, b in zip(x, x[1:] + x[:1] if closed else x[1:]) for v in (a, (a + b) / 2)]
+    hy = [v for a, b in zip(y, y[1:] + y[:1] if closed else y[1:]) for v in (a, (a + b) / 2)]
+    if not closed:
+        hx, hy = hx + [x[-1]], hy + [y[-1]]
+    assert crosses_itself(hx, hy, closed) is crosses
+
+
+def test_a_polyline_file_crossing_itself_at_a_shared_vertex_is_refused(tmp_path):
+    x, y, _, _ = PASSES["figure eight through a shared vertex (open)"]
+    x, y = [3 * v for v in x], [3 * v for v in y]         # 30 m wide: long enough to read
+    csv = tmp_path / "eight.csv"
+    csv.write_text("x,y\n" + "".join(f"{a},{b}\n" for a, b in zip(x, y)))
+    with pytest.raises(LatcosimError, match="crosses itself.*road.allow_crossing = true"):
+        read_polyline(csv)
+    assert len(read_polyline(csv, allow_crossing=True)[0]) == len(x)
