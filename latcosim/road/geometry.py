@@ -319,19 +319,23 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
     (a figure eight through a shared vertex, a vertex of one pass on a segment of the
     other with its neighbours on both sides). Touches (the other pass stays on one side,
     an open end lands on a segment) and runs along a segment of itself do not count.
-    O(n^2), vectorised per segment."""
+    Repeated points are dropped first. O(n^2), vectorised per segment."""
     x, y = np.asarray(x, float), np.asarray(y, float)
+    keep = np.concatenate(([True], (np.diff(x) != 0.0) | (np.diff(y) != 0.0)))
+    x, y = x[keep], y[keep]
+    if closed and len(x) > 1 and x[-1] == x[0] and y[-1] == y[0]:
+        x, y = x[:-1], y[:-1]
     vx, vy = x, y
     if closed:
         x, y = np.append(x, x[0]), np.append(y, y[0])
     ax, ay, bx, by = x[:-1], y[:-1], x[1:], y[1:]
     n = len(ax)
+    low_x, high_x = np.minimum(ax, bx), np.maximum(ax, bx)
+    low_y, high_y = np.minimum(ay, by), np.maximum(ay, by)
 
     def orientation(px, py, qx, qy, rx, ry):
         return np.sign((qx - px) * (ry - py) - (qy - py) * (rx - px))
 
-    low_x, high_x = np.minimum(ax, bx), np.maximum(ax, bx)
-    low_y, high_y = np.minimum(ay, by), np.maximum(ay, by)
     contacts = set()
     for i in range(n - 2):
         j = np.arange(i + 2, n)
@@ -348,38 +352,35 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
         d4 = orientation(ax[j], ay[j], bx[j], by[j], bx[i], by[i])
         if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
             return True
-        # a vertex of one segment lying on the other: decided by the passes around it
-        for d, vertex, segment, other in ((d1, j, i, False), (d2, j + 1, i, False),
-                                          (d3, i, j, True), (d4, i + 1, j, True)):
-            on = np.flatnonzero(d == 0)
-            if on.size:
-                vertices = np.broadcast_to(vertex, j.shape)[on]
-                segments = np.broadcast_to(segment, j.shape)[on]
-                if other:       # vertex i or i + 1 on the segments j
-                    keep = _within(ax[segments], ay[segments], bx[segments], by[segments],
-                                   x[vertices], y[vertices])
-                else:           # the vertices j or j + 1 on segment i
-                    keep = _within(ax[i], ay[i], bx[i], by[i], x[vertices], y[vertices])
-                contacts.update(zip(vertices[keep].tolist(), segments[keep].tolist()))
-    count = len(vx)
-    return any(_passes_cross(vx, vy, closed, vertex % count if closed else vertex, segment)
+        # A vertex lying on a non-adjacent segment, its start excluded (a segment's start
+        # is the previous one's end): decided by the two passes around it. Every vertex
+        # but an open path's last is the start of a segment, so the starts of the
+        # segments j on segment i and of segment i on the segments j are all there are
+        # (the others would lie on an adjacent segment: a pass turning back along itself).
+        on = np.flatnonzero(d1 == 0)
+        contacts.update((int(k), i) for k in j[on[_inside(ax[i], ay[i], bx[i], by[i],
+                                                            ax[j[on]], ay[j[on]])]])
+        on = np.flatnonzero(d3 == 0)
+        contacts.update((i, int(k)) for k in j[on[_inside(ax[j[on]], ay[j[on]], bx[j[on]],
+                                                            by[j[on]], ax[i], ay[i])]])
+    return any(_passes_cross(vx, vy, closed, vertex, segment)
                for vertex, segment in sorted(contacts))
 
 
-def _within(px, py, qx, qy, rx, ry) -> np.ndarray:
-    """Whether the points ``r``, on the line through segment ``p``-``q``, lie on it
-    (its ends included)."""
+def _inside(px, py, qx, qy, rx, ry) -> np.ndarray:
+    """Whether the points ``r``, on the line through segment ``p``-``q``, lie on it, its
+    start ``p`` excluded and its end ``q`` included."""
     along = (rx - px) * (qx - px) + (ry - py) * (qy - py)
-    return (along >= 0.0) & (along <= (qx - px) ** 2 + (qy - py) ** 2)
+    return (along > 0.0) & (along <= (qx - px) ** 2 + (qy - py) ** 2)
 
 
 def _passes_cross(x: np.ndarray, y: np.ndarray, closed: bool, vertex: int,
                   segment: int) -> bool:
-    """Whether the pass of the polyline through ``vertex`` crosses the pass along
-    ``segment`` (from point ``segment`` to the next) at that vertex: its two neighbours lie
-    strictly on the two sides the other pass divides the plane into around the vertex.
-    False when the vertex is not on the segment, is an open end, or a neighbour lies along
-    the other pass (an overlap: not decided here)."""
+    """Whether the pass of the polyline through ``vertex``, which lies on ``segment`` (from
+    point ``segment``, excluded, to the next), crosses the pass along that segment there:
+    the vertex's two neighbours lie strictly on the two sides the other pass divides the
+    plane into around it. False at an open end, and where a neighbour lies along the
+    other pass (an overlap: not decided here)."""
     count = len(x)
 
     def point(index):
@@ -387,20 +388,12 @@ def _passes_cross(x: np.ndarray, y: np.ndarray, closed: bool, vertex: int,
             return x[index % count], y[index % count]
         return (x[index], y[index]) if 0 <= index < count else None
 
-    p, start, end = point(vertex), point(segment), point(segment + 1)
-    if end is None or vertex in (segment, (segment + 1) % count if closed else segment + 1):
-        return False
-    cross = (end[0] - start[0]) * (p[1] - start[1]) - (end[1] - start[1]) * (p[0] - start[0])
-    along = (p[0] - start[0]) * (end[0] - start[0]) + (p[1] - start[1]) * (end[1] - start[1])
-    if cross != 0.0 or along < 0.0 or along > (end[0] - start[0]) ** 2 + (end[1] - start[1]) ** 2:
-        return False
+    p = point(vertex)
     # the other pass around p: through the segment's inside, or through its end vertex
-    if p == start:
-        other = (point(segment - 1), end)
-    elif p == end:
-        other = (start, point(segment + 2))
+    if p == point(segment + 1):
+        other = (point(segment), point(segment + 2))
     else:
-        other = (start, end)
+        other = (point(segment), point(segment + 1))
     own = (point(vertex - 1), point(vertex + 1))
     if None in other or None in own:
         return False            # an open end: the pass stops here, it cannot cross

@@ -73,6 +73,25 @@ PASSES = {
         [0.0, 10.0, 10.0, 5.0, 5.0, 15.0], [0.0, 0.0, 5.0, 5.0, 0.0, 0.0], False, False),
     "an open end on a shared vertex": (
         [0.0, 10.0, 10.0, 5.0, 5.0], [0.0, 0.0, 5.0, 5.0, 0.0], False, False),
+    "a shared vertex, the second pass in and out on the side of the bend's corner": (
+        [0.0, 5.0, 5.0, 10.0, 20.0, 20.0, 0.0, 0.0, 5.0, 10.0],
+        [0.0, 0.0, 5.0, 5.0, 5.0, 20.0, 20.0, 10.0, 5.0, 10.0], False, False),
+    # the first pass bends at (5, 5) from below to the right; the second comes in and goes
+    # out inside that corner (x > 5, y < 5)
+    "a shared vertex, the second pass in and out inside the bend's corner": (
+        [0.0, 5.0, 5.0, 10.0, 10.0, 30.0, 30.0, 10.0, 5.0, 8.0, 8.0],
+        [0.0, 0.0, 5.0, 5.0, 20.0, 20.0, 1.0, 1.0, 5.0, 0.0, -10.0], False, False),
+    "two bends crossing at a shared vertex": (
+        [0.0, 5.0, 5.0, 10.0, 10.0, 30.0, 30.0, 10.0, 5.0, 0.0, -10.0],
+        [0.0, 0.0, 5.0, 5.0, 20.0, 20.0, 1.0, 1.0, 5.0, 10.0, 10.0], False, True),
+    # a spike up to (5, 5) and back down, its tip a vertex of a later pass straight along
+    # y = 5 (from the left to the right): the spike stays below, a touch
+    "the tip of a spike on a shared vertex of a straight pass": (
+        [5.0, 5.0, 5.0, 20.0, 20.0, 0.0, 0.0, 5.0, 10.0],
+        [0.0, 5.0, 1.0, 1.0, 20.0, 20.0, 5.0, 5.0, 5.0], False, False),
+    "a figure eight through a shared vertex, the vertex repeated": (
+        [0.0, 5.0, 5.0, 10.0, 10.0, 5.0, 0.0, 0.0], [0.0, 5.0, 5.0, 10.0, 0.0, 5.0, 10.0, 0.0],
+        True, True),
 }
 
 
@@ -83,11 +102,14 @@ def _turned(x, y, quarter):
     return x, y
 
 
+@pytest.mark.parametrize("place", ["as built", "small and away from the origin"])
 @pytest.mark.parametrize("quarter", [0, 1, 2, 3])
 @pytest.mark.parametrize("name", list(PASSES))
-def test_passes_through_one_point_cross_when_they_change_sides(name, quarter):
+def test_passes_through_one_point_cross_when_they_change_sides(name, quarter, place):
     x, y, closed, crosses = PASSES[name]
     x, y = _turned(x, y, quarter)
+    if place != "as built":         # 1/64 of the size (exact in binary), moved off the origin
+        x, y = [v / 64 + 37.0 for v in x], [v / 64 - 11.0 for v in y]
     assert crosses_itself(x, y, closed) is crosses
     assert crosses_itself(x[::-1], y[::-1], closed) is crosses         # the other way round
     mirrored = [-v for v in x]
@@ -109,3 +131,21 @@ def test_a_polyline_file_crossing_itself_at_a_shared_vertex_is_refused(tmp_path)
     with pytest.raises(LatcosimError, match="crosses itself.*road.allow_crossing = true"):
         read_polyline(csv)
     assert len(read_polyline(csv, allow_crossing=True)[0]) == len(x)
+
+
+@pytest.mark.parametrize("name", list(PASSES))
+def test_repeated_points_change_nothing(name):
+    x, y, closed, crosses = PASSES[name]
+    for k in range(len(x)):                     # each point given twice in a row
+        assert crosses_itself(x[:k + 1] + x[k:], y[:k + 1] + y[k:], closed) is crosses
+    if closed:                                  # a loop given with its closing point
+        assert crosses_itself(x + x[:1], y + y[:1], True) is crosses
+
+
+@pytest.mark.parametrize("name", [name for name in PASSES if PASSES[name][2]])
+def test_a_loop_starting_anywhere_is_the_same_loop(name):
+    x, y, _, crosses = PASSES[name]
+    for start in range(len(x)):
+        x2, y2 = x[start:] + x[:start], y[start:] + y[:start]
+        assert crosses_itself(x2, y2, True) is crosses
+        assert crosses_itself(x2 + x2[:1], y2 + y2[:1], True) is crosses   # closing point given
