@@ -4,8 +4,8 @@ Fiala tyres) and the kernels' parameter row, against references written out here
 - the kinematic model with a ramping steering against a DOP853 solution (rtol 1e-12) of
   rolling without slip, ``psi' = vx tan(delta(t)) / L``, ``vy = b psi'``, ending at the
   kinematic ``vy, r`` of the end angle;
-- Fiala tyres below 1 m/s roll without slip like the paper's model: the C.G. on the exact
-  circle of the constant body velocities ``r = vx tan(delta) / L``, ``vy = b r``;
+- (Fiala tyres below 1 m/s rolling on the exact circle: with the linear tyres, in
+  ``test_vehicle.py::test_kinematic_step_below_the_dynamic_speed_rolls_on_the_exact_circle``);
 - without a steering rate the steering is constant; no vehicles is an empty step;
 - two vehicles with different parameters stepped alternately each keep their own steady
   cornering (the exact closed form of the linear model with the front force
@@ -81,24 +81,6 @@ def test_no_vehicles_is_an_empty_step_for_every_model(p):
     empty = np.zeros((0, 5))
     assert vehicle.step(empty, np.zeros(0), np.zeros(0), 0.01, p).shape == (0, 5)
     assert vehicle.step(empty, np.zeros(0), np.zeros(0), 0.01, p, np.zeros(0)).shape == (0, 5)
-
-
-@pytest.mark.parametrize("vx", [0.2, 0.8])
-def test_fiala_tyres_below_the_dynamic_speed_roll_on_the_exact_circle(vx):
-    """As the paper's model (tests/unit/test_vehicle.py): below MIN_DYNAMIC_SPEED the
-    vehicle rolls without slip, whatever its tyres; after 1 s of steps of 0.01 s its pose
-    is the exact pose of constant body velocities (within the midpoint rule's O(dt^2))."""
-    delta, dt, steps = 0.3, 0.01, 100
-    state = np.array([[3.0, -1.0, 0.5, 0.0, 0.0]])
-    for _ in range(steps):
-        state = vehicle.step(state, np.array([delta]), np.array([vx]), dt, FIALA)
-    r = vx * np.tan(delta) / L
-    vy = B * r
-    t, psi0 = steps * dt, 0.5
-    psi = psi0 + r * t
-    x = 3.0 + (vx * (np.sin(psi) - np.sin(psi0)) + vy * (np.cos(psi) - np.cos(psi0))) / r
-    y = -1.0 + (-vx * (np.cos(psi) - np.cos(psi0)) + vy * (np.sin(psi) - np.sin(psi0))) / r
-    np.testing.assert_allclose(state[0], [x, y, psi, vy, r], rtol=0, atol=1e-7)
 
 
 def steady_yaw_rate(p: BicycleParameters, delta: float, vx: float) -> float:

@@ -13,6 +13,8 @@ With constant steer and speed, (vy, r, psi) obey a linear ODE solved by a matrix
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -340,15 +342,18 @@ def test_step_is_rk4_of_the_derivative(steer_rate):
     np.testing.assert_allclose(got, reference, rtol=1e-12, atol=1e-13)
 
 
+@pytest.mark.parametrize("tyres", ["linear", "fiala"])
 @pytest.mark.parametrize("vx", [0.2, 0.8])
-def test_kinematic_step_below_the_dynamic_speed_rolls_on_the_exact_circle(vx):
-    """Below MIN_DYNAMIC_SPEED the vehicle rolls without slip: r = vx tan(delta) / L,
-    vy = b r, so the C.G. moves on a circle; after 2 s of steps its pose is the exact
-    pose of constant body velocities (within the midpoint rule's O(dt^2))."""
+def test_kinematic_step_below_the_dynamic_speed_rolls_on_the_exact_circle(vx, tyres):
+    """Below MIN_DYNAMIC_SPEED the vehicle rolls without slip, whatever its tyres:
+    r = vx tan(delta) / L, vy = b r, so the C.G. moves on a circle; after 2 s of steps its
+    pose is the exact pose of constant body velocities (within the midpoint rule's
+    O(dt^2))."""
+    p = P if tyres == "linear" else dataclasses.replace(P, tyres="fiala", friction=0.9)
     delta, dt, steps = 0.3, 0.01, 200
     state = np.array([[3.0, -1.0, 0.5, 0.0, 0.0]])
     for _ in range(steps):
-        state = vehicle.step(state, np.array([delta]), np.array([vx]), dt, P)
+        state = vehicle.step(state, np.array([delta]), np.array([vx]), dt, p)
     r = vx * np.tan(delta) / L
     vy = B * r
     t, psi0 = steps * dt, 0.5
