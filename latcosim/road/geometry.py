@@ -325,7 +325,7 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
     x, y = x[keep], y[keep]
     if closed and len(x) > 1 and x[-1] == x[0] and y[-1] == y[0]:
         x, y = x[:-1], y[:-1]
-    vx, vy = x, y
+    vertex_x, vertex_y = x, y          # the vertices, a loop's first not repeated
     if closed:
         x, y = np.append(x, x[0]), np.append(y, y[0])
     ax, ay, bx, by = x[:-1], y[:-1], x[1:], y[1:]
@@ -363,8 +363,8 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, closed: bool) -> bool:
         on = np.flatnonzero(d3 == 0)
         contacts.update((i, int(k)) for k in j[on[_inside(ax[j[on]], ay[j[on]], bx[j[on]],
                                                             by[j[on]], ax[i], ay[i])]])
-    return any(_passes_cross(vx, vy, closed, vertex, segment)
-               for vertex, segment in sorted(contacts))
+    return any(_passes_cross(vertex_x, vertex_y, closed, vertex, segment)
+               for vertex, segment in contacts)
 
 
 def _inside(px, py, qx, qy, rx, ry) -> np.ndarray:
